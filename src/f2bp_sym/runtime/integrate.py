@@ -26,10 +26,12 @@ of the same steppers on the generated NumPy code: same algorithms, much slower.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -200,6 +202,35 @@ def _check_atol(atol: Any, reconstruct: bool) -> float | np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
+#: precision modes of the C dop853 (F2BP_DOP853_* in f2bp_integrators.h)
+_DOP853_MODES = {"auto": 0, "plain": 1, "compensated": 2}
+_dop853_mode = ["auto"]
+
+
+@contextlib.contextmanager
+def _dop853_precision(mode: str) -> Iterator[None]:
+    """Within the block, :func:`simulate` runs the C dop853 in ``mode``: ``"auto"`` (the
+    default: compensated arithmetic for rtol < 1e-13, else plain double), ``"plain"`` (double
+    arithmetic, the tableau rounded to double) or ``"compensated"``.  For tests and
+    benchmarks; the method and its steps are the same in every mode."""
+    if mode not in _DOP853_MODES:
+        raise ValueError(f"mode must be one of {tuple(_DOP853_MODES)}, got {mode!r}")
+    old = _dop853_mode[0]
+    _dop853_mode[0] = mode
+    try:
+        yield
+    finally:
+        _dop853_mode[0] = old
+
+
+def _set_dop853_precision(stepper: B.CDop853, mode: str) -> None:
+    fn = stepper._lib.f2bp_dop853_set_precision
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_int]
+    if fn(B._ptr(stepper._work), _DOP853_MODES[mode]) != B.SUCCESS:
+        raise RuntimeError(f"internal error: f2bp_dop853_set_precision({mode!r}) failed")
+
+
 def _progress_printer(method: str) -> Callable[[float, float], None]:
     last = [0.0]
 
@@ -311,6 +342,8 @@ def simulate(
         if is_c:
             fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
             stepper = B.CDop853(be.lib, fn, pvec, y0, t0, **kw)
+            if _dop853_mode[0] != "auto":
+                _set_dop853_precision(stepper, _dop853_mode[0])
         else:
             f = be.rhs_attitude_fn(pvec) if augmented else be.rhs_fn(pvec)
             stepper = B.PyDop853(f, y0, t0, **kw)

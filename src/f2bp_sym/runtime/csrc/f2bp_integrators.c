@@ -187,6 +187,104 @@ static const double DOP_SAFE = 0.9;
 static const double DOP_FAC1 = 0.333; /* h_new / h >= FAC1 */
 static const double DOP_FAC2 = 6.0;   /* h_new / h <= FAC2 */
 
+/* ------------------------------------------------------------------------------------------ */
+/* Compensated path (F2BP_DOP853_COMPENSATED, see f2bp_integrators.h).                        */
+/*                                                                                            */
+/* In double, the rounding of the tableau (row sums of DOP_A off their nodes c_s by up to     */
+/* ~40 eps, sum(DOP_B) - 1 = 7e-17) and the rounding of y + h sum b_i k_i and of t + h add a  */
+/* bias and a random walk per step that over 1e4..1e5 steps dominate the error at rtol        */
+/* <= 1e-14 (issue 4: a 1e-10 drift along the orbit after 100 Didymos orbits).  The           */
+/* compensated path computes the same method with                                             */
+/*   - the stage sums and the weights in increment form: with d_j = k_j - k_0,                 */
+/*         sum_j a_sj k_j = c_s k_0 + sum_{j>=1} a_sj d_j,   sum_i b_i k_i = k_0 + sum b_i d_i, */
+/*     the node c_s as a hi + lo pair and sum(b) = 1 exactly, so that the rounding of a_sj and */
+/*     b_i (and of the products) only touches the O(h) differences d_j; the lo parts of a_sj  */
+/*     and b_i are added as well (DOP_A_LO, DOP_B_LO);                                         */
+/*   - y carried as y + ylo (a double-double): y_new = y + ylo + h k_0 + h sum b_i d_i with    */
+/*     h k_0 exact (fma) and TwoSum additions;                                                */
+/*   - t carried as t + tlo (TwoSum), so that the last step ends at t_end after exactly        */
+/*     t_end - t0 of integrated time.                                                         */
+/* The right-hand side and the error estimate stay in plain double.                           */
+/* ------------------------------------------------------------------------------------------ */
+
+/* BEGIN dop853_coefficients.py: lo parts of the DOP853 tableau, do not edit by hand */
+/* DOP_A_LO[s][j] = a_sj - DOP_A[s][j] (stages 0..11) */
+static const double DOP_A_LO[12][12] = {
+    {0.0},
+    {[0] = 2.2355514829149388e-18},
+    {[0] = -8.96391669883705e-19, [1] = -2.689175009651115e-18},
+    {[0] = -1.3445875048255075e-18, [2] = 2.905131389430606e-18},
+    {[0] = -6.624152203916624e-18, [2] = 7.016246096573124e-18, [3] = 1.0537371249772312e-17},
+    {[0] = 2.055968564120623e-18, [3] = 8.175883949864783e-18, [4] = 8.271864563100202e-18},
+    {[3] = -8.139510062367305e-18, [4] = 1.2006161584603762e-18},
+    {[0] = 3.4253328451425882e-18, [3] = 1.2967148331612122e-17, [4] = 4.772385209399161e-18,
+     [5] = 2.8475137341766893e-19, [6] = -3.660555130834814e-19},
+    {[0] = 2.492689915630562e-17, [3] = 1.5456576283941173e-16, [4] = -3.718582587865727e-17,
+     [5] = -1.2881343059163701e-15, [6] = -4.800642775601694e-16, [7] = 1.9413089553812176e-15},
+    {[0] = 2.5724262912655348e-17, [3] = 7.616377660551361e-17, [4] = -2.1870450269554425e-17,
+     [5] = 1.1824507909843185e-15, [6] = 1.6175344620758999e-16, [7] = 3.9439004961642045e-16,
+     [8] = 7.661055475764465e-19},
+    {[0] = -2.660163817828355e-17, [3] = -8.942575540409293e-17, [4] = 7.207295585396141e-17,
+     [5] = 6.712606849485736e-16, [6] = -7.798463984469516e-16, [7] = -8.796132218075033e-16,
+     [8] = 5.2481978128364214e-17, [9] = 1.3907396197551354e-16},
+    {[0] = 1.7007512072370059e-16, [3] = -7.40073388060864e-16, [4] = -2.823131109979535e-17,
+     [5] = 3.8189608367611925e-16, [6] = 1.1856623515433554e-16, [7] = -1.7007630722635992e-16,
+     [8] = -2.2457366408213776e-16, [9] = -1.3158566470097505e-16, [10] = -4.213091915914117e-17},
+};
+/* DOP_B_LO[i] = b_i - DOP_B[i] */
+static const double DOP_B_LO[12] = {
+    -2.564525917607828e-18,
+    0.0,
+    0.0,
+    0.0,
+    0.0,
+    -2.737092775581909e-16,
+    6.581122499260484e-17,
+    1.3317442893008373e-16,
+    -1.0104455449341739e-17,
+    8.776696451848075e-18,
+    6.12257216002761e-18,
+    3.1043973515105385e-18,
+};
+/* nodes c_s = sum_j a_sj (closed forms) as hi + lo */
+static const double DOP_C_HI[12] = {
+    0.0,
+    0.05260015195876773,
+    0.0789002279381516,
+    0.1183503419072274,
+    0.2816496580927726,
+    0.3333333333333333,
+    0.25,
+    0.3076923076923077,
+    0.6512820512820513,
+    0.6,
+    0.8571428571428571,
+    1.0,
+};
+static const double DOP_C_LO[12] = {
+    0.0,
+    2.2355514829149407e-18,
+    -3.585566679534818e-18,
+    -5.3783500193022265e-18,
+    1.092946514242801e-17,
+    1.850371707708594e-17,
+    0.0,
+    -1.708035422500241e-17,
+    -1.764969936583582e-17,
+    2.2204460492503132e-17,
+    4.7580986769649563e-17,
+    0.0,
+};
+/* END dop853_coefficients.py */
+
+/* s + e = a + b exactly (Knuth's TwoSum; no assumption on |a|, |b|) */
+static double two_sum(double a, double b, double *e)
+{
+    const double s = a + b, bb = s - a;
+    *e = (a - (s - bb)) + (b - bb);
+    return s;
+}
+
 /* work layout */
 enum {
     DW_T = 0,    /* current time */
@@ -197,12 +295,15 @@ enum {
     DW_REJECT,   /* the last attempt was rejected */
     DW_DENSE,    /* dense output of [t_old, t] is available */
     DW_NONFIN,   /* the last rejection came from non-finite values */
+    DW_TLO,      /* compensated path: t + tlo is the current time */
+    DW_TOLDLO,   /* compensated path: t_old + toldlo is the start of the last step */
+    DW_PREC,     /* requested precision mode (F2BP_DOP853_AUTO, ...) */
     DW_HDR
 };
 
 long f2bp_dop853_work_size(long n)
 {
-    return DW_HDR + 27 * n; /* y, y_new, y1, rcont (8 n), k (16 n) */
+    return DW_HDR + 29 * n; /* y, y_new, y1, rcont (8 n), k (16 n), ylo, ynewlo */
 }
 
 int f2bp_dop853_init(double *work, long n, double t0, const double *y0)
@@ -211,6 +312,19 @@ int f2bp_dop853_init(double *work, long n, double t0, const double *y0)
     work[DW_T] = t0;
     work[DW_TOLD] = t0;
     memcpy(work + DW_HDR, y0, (size_t)n * sizeof(double));
+    return F2BP_STATUS_SUCCESS;
+}
+
+int f2bp_dop853_set_precision(double *work, int mode)
+{
+    if (mode != F2BP_DOP853_AUTO && mode != F2BP_DOP853_PLAIN &&
+        mode != F2BP_DOP853_COMPENSATED) {
+        return F2BP_STATUS_BAD_INPUT;
+    }
+    if (work[DW_STARTED] != 0.0 && (double)mode != work[DW_PREC]) {
+        return F2BP_STATUS_BAD_INPUT; /* only before the first step */
+    }
+    work[DW_PREC] = (double)mode;
     return F2BP_STATUS_SUCCESS;
 }
 
@@ -233,6 +347,28 @@ static void dop_stage_arg(long n, const double *y, double h, const double *k, in
             }
         }
         y1[i] = y[i] + h * acc;
+    }
+}
+
+/* compensated: y1 = y + (ylo + h (c_s k_0 + sum_{0 < j < s} a_sj (k_j - k_0))), s = 1..11 */
+static void dop_stage_arg_comp(long n, const double *y, const double *ylo, double h,
+                               const double *k, int s, double *y1)
+{
+    long i;
+    int j;
+    for (i = 0; i < n; ++i) {
+        const double k0 = k[i];
+        double acc = 0.0, lo = DOP_C_LO[s] * k0;
+        for (j = 1; j < s; ++j) {
+            if (DOP_A[s][j] != 0.0) {
+                const double d = k[j * n + i] - k0;
+                acc += DOP_A[s][j] * d;
+                lo += DOP_A_LO[s][j] * d;
+            }
+        }
+        acc += lo;
+        acc += DOP_C_HI[s] * k0;
+        y1[i] = y[i] + (ylo[i] + h * acc);
     }
 }
 
@@ -273,10 +409,11 @@ static double dop_hinit(f2bp_rhs_fn f, const double *p, long n, const double *y,
     return fmin(100.0 * fabs(h), fmin(h1, hmax));
 }
 
-/* 7th-order continuous extension on [t_old, t_old + h_old] */
-static void dop_dense(const double *rc, long n, double t_old, double h_old, double te, double *out)
+/* 7th-order continuous extension on [t_old, t_old + h_old] (t_old + tolo: compensated start) */
+static void dop_dense(const double *rc, long n, double t_old, double tolo, double h_old,
+                      double te, double *out)
 {
-    const double s = (te - t_old) / h_old, s1 = 1.0 - s;
+    const double s = ((te - t_old) - tolo) / h_old, s1 = 1.0 - s;
     long i;
     for (i = 0; i < n; ++i) {
         const double *r = rc + i;
@@ -285,17 +422,39 @@ static void dop_dense(const double *rc, long n, double t_old, double h_old, doub
     }
 }
 
+/* the state at an output time te in [t_old, t]: y itself at te == t (exactly, tlo = 0), else
+ * the dense output of the last step; 0 when neither is available */
+static int dop_output(const double *y, const double *rc, long n, double t, double tlo,
+                      double t_old, double tolo, double h_old, int dense, double te, double *row)
+{
+    if (te == t && tlo == 0.0) {
+        memcpy(row, y, (size_t)n * sizeof(double));
+    } else if (dense && te >= t_old) {
+        dop_dense(rc, n, t_old, tolo, h_old, te, row);
+    } else if (te == t) {
+        memcpy(row, y, (size_t)n * sizeof(double));
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
 int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     const double *t_eval, long nout, double *yout,
                     const f2bp_options *opt, f2bp_stats *stats)
 {
     double *y = work + DW_HDR, *ynew = y + n, *y1 = ynew + n, *rc = y1 + n, *k = rc + 8 * n;
+    double *ylo = k + 16 * n, *ynewlo = ylo + n;
     double t = work[DW_T], h = work[DW_H], t_old = work[DW_TOLD], h_old = work[DW_HOLD];
+    double tlo = work[DW_TLO], tolo = work[DW_TOLDLO];
     int reject = work[DW_REJECT] != 0.0, dense = work[DW_DENSE] != 0.0;
     int nonfin = work[DW_NONFIN] != 0.0;
     const double hmax = opt->hmax > 0.0 ? opt->hmax : HUGE_VAL, t_end = opt->t_end;
     const double rtol = opt->rtol, atol = opt->atol, *atol_vec = opt->atol_vec;
     const double facc1 = 1.0 / DOP_FAC1, facc2 = 1.0 / DOP_FAC2, expo1 = 1.0 / 8.0;
+    const int prec = (int)work[DW_PREC];
+    const int comp = prec == F2BP_DOP853_COMPENSATED ||
+                     (prec == F2BP_DOP853_AUTO && rtol < F2BP_DOP853_COMPENSATED_RTOL);
     int status = F2BP_STATUS_SUCCESS;
     long i, j;
     int s, r;
@@ -339,7 +498,7 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     for (i = 0; i < nout; ++i) {
         const double te = t_eval[i];
         while (te > t) {
-            double err = 0.0, err2 = 0.0, deno, fac11, fac, hnew, t_new;
+            double err = 0.0, err2 = 0.0, deno, fac11, fac, hnew, t_new, t_newlo = 0.0;
             int last = 0;
             if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
                 status = F2BP_STATUS_MAX_STEPS;
@@ -350,24 +509,49 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 goto done;
             }
             if (t + 1.01 * h >= t_end) {
-                h = t_end - t;
+                h = (t_end - t) - tlo;
                 last = 1;
             }
             stats->nsteps += 1;
             /* the twelve stages (k_0 = f(y) is known) */
             for (s = 1; s < 12; ++s) {
-                dop_stage_arg(n, y, h, k, s, y1);
+                if (comp) {
+                    dop_stage_arg_comp(n, y, ylo, h, k, s, y1);
+                } else {
+                    dop_stage_arg(n, y, h, k, s, y1);
+                }
                 f(y1, p, k + s * n);
             }
             stats->nfev += 11;
             /* 8th-order solution and the two error estimates */
             for (j = 0; j < n; ++j) {
                 double kb = 0.0, e5 = 0.0, e3, sk;
-                for (s = 0; s < 12; ++s) {
-                    kb += DOP_B[s] * k[s * n + j];
-                    e5 += DOP_ER[s] * k[s * n + j];
+                if (comp) {
+                    const double k0 = k[j];
+                    double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
+                    for (s = 5; s < 12; ++s) { /* b_1 .. b_4 = 0 */
+                        const double d = k[s * n + j] - k0;
+                        acc += DOP_B[s] * d;
+                        lo += DOP_B_LO[s] * d;
+                    }
+                    acc += lo;
+                    for (s = 0; s < 12; ++s) {
+                        e5 += DOP_ER[s] * k[s * n + j];
+                    }
+                    kb = k0 + acc;
+                    /* y + ylo + h k0 + h acc */
+                    pr = h * k0;
+                    pe = fma(h, k0, -pr);
+                    u = two_sum(pr, h * acc, &ue);
+                    v = two_sum(y[j], u, &ve);
+                    ynew[j] = two_sum(v, ve + (ue + pe + ylo[j]), &ynewlo[j]);
+                } else {
+                    for (s = 0; s < 12; ++s) {
+                        kb += DOP_B[s] * k[s * n + j];
+                        e5 += DOP_ER[s] * k[s * n + j];
+                    }
+                    ynew[j] = y[j] + h * kb;
                 }
-                ynew[j] = y[j] + h * kb;
                 sk = (atol_vec ? atol_vec[j] : atol) + rtol * fmax(fabs(y[j]), fabs(ynew[j]));
                 e3 = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
                 err2 += (e3 / sk) * (e3 / sk);
@@ -393,7 +577,15 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 /* accepted */
                 int want_dense;
                 double *kn = k + 12 * n;
-                t_new = last ? t_end : t + h;
+                if (last) {
+                    t_new = t_end;
+                } else if (comp) {
+                    double e;
+                    t_new = two_sum(t, h, &e);
+                    t_new = two_sum(t_new, e + tlo, &t_newlo);
+                } else {
+                    t_new = t + h;
+                }
                 stats->naccept += 1;
                 f(ynew, p, kn);
                 stats->nfev += 1;
@@ -434,9 +626,14 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     }
                 }
                 t_old = t;
+                tolo = tlo;
                 h_old = h;
                 t = t_new;
+                tlo = t_newlo;
                 memcpy(y, ynew, (size_t)n * sizeof(double));
+                if (comp) {
+                    memcpy(ylo, ynewlo, (size_t)n * sizeof(double));
+                }
                 memcpy(k, kn, (size_t)n * sizeof(double));
                 dense = want_dense;
                 if (fabs(hnew) > hmax) {
@@ -453,11 +650,8 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     if (dense) {
                         for (; i < nout && t_eval[i] <= t; ++i) {
                             double *row = yout + i * n;
-                            if (t_eval[i] == t) {
-                                memcpy(row, y, (size_t)n * sizeof(double));
-                            } else {
-                                dop_dense(rc, n, t_old, h_old, t_eval[i], row);
-                            }
+                            dop_output(y, rc, n, t, tlo, t_old, tolo, h_old, dense, t_eval[i],
+                                       row);
                             if (below_floor(row, opt)) {
                                 break;
                             }
@@ -475,11 +669,7 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 h = hnew;
             }
         }
-        if (te == t) {
-            memcpy(yout + i * n, y, (size_t)n * sizeof(double));
-        } else if (dense && te >= t_old) {
-            dop_dense(rc, n, t_old, h_old, te, yout + i * n);
-        } else {
+        if (!dop_output(y, rc, n, t, tlo, t_old, tolo, h_old, dense, te, yout + i * n)) {
             status = F2BP_STATUS_BAD_INPUT; /* cannot happen for sorted t_eval */
             goto done;
         }
@@ -494,6 +684,8 @@ done:
     work[DW_REJECT] = reject;
     work[DW_DENSE] = dense;
     work[DW_NONFIN] = nonfin;
+    work[DW_TLO] = tlo;
+    work[DW_TOLDLO] = tolo;
     stats->t = t;
     stats->status = status;
     return status;

@@ -73,6 +73,23 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     const f2bp_options *opt, f2bp_stats *stats);
 void f2bp_dop853_current(const double *work, long n, double *t, double *y);
 
+/* Precision of the DOP853 arithmetic (the method, its step control and its RHS calls are the
+ * same in every mode):
+ *   F2BP_DOP853_PLAIN        double arithmetic with the tableau rounded to double;
+ *   F2BP_DOP853_COMPENSATED  the stage sums and the solution in increment form (differences
+ *                            k_j - k_0) with the tableau as hi + lo double pairs, y and t
+ *                            carried with their rounding errors (double-double, TwoSum): removes
+ *                            the round-off drift that limits long runs at rtol <= 1e-14;
+ *   F2BP_DOP853_AUTO         (default) compensated when rtol < F2BP_DOP853_COMPENSATED_RTOL,
+ *                            else plain.
+ * f2bp_dop853_set_precision is called after f2bp_dop853_init and before the first run;
+ * returns F2BP_STATUS_BAD_INPUT for an unknown mode or once the run has started. */
+#define F2BP_DOP853_AUTO 0
+#define F2BP_DOP853_PLAIN 1
+#define F2BP_DOP853_COMPENSATED 2
+#define F2BP_DOP853_COMPENSATED_RTOL 1e-13
+int f2bp_dop853_set_precision(double *work, int mode);
+
 /* ---- RK4: classical fixed-step Runge-Kutta.  From the current (*t, y) to each t_eval[i] the
  * stepper takes k = max(1, ceil((t_eval[i] - t) / h - 1e-9)) equal steps of (t_eval[i] - t) / k,
  * so the step never exceeds h (beyond a relative 1e-9) and every output is a grid point; with
