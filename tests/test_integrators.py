@@ -771,3 +771,65 @@ def test_cbuild_cache_and_errors(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "/nonexistent/cc-f2bp")
     with pytest.raises(cbuild.CompilerNotFoundError):
         cbuild.build_shared_library("probe", src)
+
+
+# ---- chunked runs (step budgets) --------------------------------------------------------------
+
+
+def _chunked(make, t, budget):
+    """Run a fresh stepper over t as simulate does: repeated calls with the outputs not yet
+    written and a step budget of `budget` steps per call.  Returns (outputs, stats, number of
+    calls that ended between two output times)."""
+    st = make()
+    y = np.empty((t.size, st.dim))
+    inside = 0
+    while st.stats.nout < t.size:
+        k = st.stats.nout
+        status = st.advance(t[k:], y[k:], step_limit=st.stats.nsteps + budget)
+        assert status in (B.SUCCESS, B.MAX_STEPS)
+        if status == B.MAX_STEPS and st.stats.t not in t:
+            inside += 1
+    return y, st.stats, inside
+
+
+@pytest.mark.parametrize("method", ["rk4", "splitting2", "splitting4", "dop853_plain",
+                                    "dop853_compensated"])
+def test_chunk_boundaries_do_not_change_results(lib, method):
+    """The same run in one call, in budgets of 7 steps and of 1000 steps: bit-identical
+    outputs and statistics (the fixed-step grid of an output interval is kept across calls)."""
+    from f2bp_sym.runtime import integrate as I
+
+    t = np.arange(0, 31) * 0.137  # 14 (rk4, splitting) steps per output interval at h = 0.01
+    if method == "rk4":
+        y0 = kepler_y0(1.0, 0.5, 1.0)
+
+        def make():
+            return I._CRK4(lib, fp(lib, "f2bp_test_kepler"), [1.0], y0, 0.0, h=0.01)
+    elif method.startswith("splitting"):
+        Q = rotation([0.4, 0.1, -0.7])
+        p = mac_params(Q @ np.diag([0.3, 0.4, 0.5]) @ Q.T, (0.2, 0.25, 0.33))
+        z0 = mac_state(p)
+        order = int(method[-1])
+
+        def make():
+            return B.CSplitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=0.01,
+                                order=order)
+    else:
+        y0 = kepler_y0(1.0, 0.5, 1.0)
+        mode = method.split("_")[1]
+
+        def make():
+            st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [1.0], y0, 0.0, rtol=1e-14,
+                           atol=1e-14, t_end=t[-1])
+            I._set_dop853_precision(st, mode)
+            return st
+
+    y1, s1, _ = _chunked(make, t, 10**9)
+    for budget in (7, 1000):
+        y, s, inside = _chunked(make, t, budget)
+        np.testing.assert_array_equal(y, y1)
+        assert (s.nfev, s.nsteps, s.naccept, s.nreject, s.t) == (
+            s1.nfev, s1.nsteps, s1.naccept, s1.nreject, s1.t)
+        if budget == 7:
+            assert inside >= 5  # calls that ended in the middle of an output interval
+

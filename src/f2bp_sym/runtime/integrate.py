@@ -231,6 +231,51 @@ def _set_dop853_precision(stepper: B.CDop853, mode: str) -> None:
         raise RuntimeError(f"internal error: f2bp_dop853_set_precision({mode!r}) failed")
 
 
+class _CRK4(B._CStepper):
+    """RK4 in C with its state and the step grid of the current output interval in a work array
+    (f2bp_rk4_run_work): a chunk that ends inside an output interval resumes on the same grid,
+    so results do not depend on the step budgets."""
+
+    def __init__(self, lib, fn: int, p, y0, t0: float, *, h: float, min_sep: float = 0.0,
+                 sep_index: int = -1) -> None:
+        super().__init__(lib, p)
+        _declare_rk4_work(self._lib)
+        y0 = np.ascontiguousarray(y0, dtype=np.float64)
+        self.dim = y0.size
+        self._fnp = fn
+        self._work = np.zeros(self._lib.f2bp_rk4_work_size(self.dim))
+        self._lib.f2bp_rk4_init(B._ptr(self._work), self.dim, float(t0), B._ptr(y0))
+        self._stats.t = float(t0)
+        self._opt = B._options(h=h, min_sep=min_sep, sep_index=sep_index)
+
+    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
+        t_eval = self._prep(t_eval, yout, step_limit)
+        return self._lib.f2bp_rk4_run_work(
+            B._ptr(self._work), self._fnp, B._ptr(self._p), self.dim, B._ptr(t_eval),
+            t_eval.size, B._wptr(yout), ctypes.byref(self._opt), ctypes.byref(self._stats))
+
+    def current(self) -> tuple[float, np.ndarray]:
+        t = ctypes.c_double()
+        y = np.empty(self.dim)
+        self._lib.f2bp_rk4_current(B._ptr(self._work), self.dim, ctypes.addressof(t), B._ptr(y))
+        return t.value, y
+
+
+def _declare_rk4_work(lib: ctypes.CDLL) -> None:
+    vp, lg = ctypes.c_void_p, ctypes.c_long
+    opt_p, st_p = ctypes.POINTER(B._COptions), ctypes.POINTER(B._CStats)
+    sigs = {
+        "f2bp_rk4_work_size": (lg, [lg]),
+        "f2bp_rk4_init": (ctypes.c_int, [vp, lg, ctypes.c_double, vp]),
+        "f2bp_rk4_run_work": (ctypes.c_int, [vp, vp, vp, lg, vp, lg, vp, opt_p, st_p]),
+        "f2bp_rk4_current": (None, [vp, lg, vp, vp]),
+    }
+    for name, (res, args) in sigs.items():
+        fn = getattr(lib, name)
+        fn.restype = res
+        fn.argtypes = args
+
+
 def _progress_printer(method: str) -> Callable[[float, float], None]:
     last = [0.0]
 
@@ -351,7 +396,7 @@ def simulate(
         kw = dict(h=h, min_sep=min_sep, sep_index=15)
         if is_c:
             fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
-            stepper = B.CRK4(be.lib, fn, pvec, y0, t0, **kw)
+            stepper = _CRK4(be.lib, fn, pvec, y0, t0, **kw)
         else:
             f = be.rhs_attitude_fn(pvec) if augmented else be.rhs_fn(pvec)
             stepper = B.PyRK4(f, y0, t0, **kw)

@@ -692,94 +692,219 @@ done:
 }
 
 /* ------------------------------------------------------------------------------------------ */
+/* Fixed-step driver (RK4 and splitting)                                                      */
+/* ------------------------------------------------------------------------------------------ */
+
+/* The step grid of the current output interval, kept by the caller between calls so that a
+ * run stopped by its step budget in the middle of an interval resumes on the same grid: the
+ * interval [ts, te] is divided once, when it is entered, into k equal steps dt = (te - ts) / k
+ * (k = n_substeps), and step q ends at ts + q dt (exactly te for q = k).  The grid does not
+ * depend on where calls end. */
+enum { FG_TS = 0, FG_TE, FG_DT, FG_K, FG_Q, FG_ON, FG_SIZE };
+
+typedef struct fixed_method {
+    /* one step of size dt; F2BP_STATUS_SUCCESS, or a stop status with the state unchanged */
+    int (*step)(void *ctx, double dt, f2bp_stats *stats);
+    /* 1 when the stop condition on the separation holds for the current state */
+    int (*collided)(void *ctx, const f2bp_options *opt);
+    /* the current state as an output row (dim entries) */
+    void (*output)(void *ctx, double *row);
+    void *ctx;
+    long dim;
+} fixed_method;
+
+static int fixed_grid_run(const fixed_method *m, double *t, double *grid, const double *t_eval,
+                          long nout, double *yout, const f2bp_options *opt, f2bp_stats *stats)
+{
+    long i;
+    for (i = 0; i < nout; ++i) {
+        const double te = t_eval[i];
+        if (grid[FG_ON] != 0.0 && grid[FG_TE] != te) {
+            grid[FG_ON] = 0.0; /* not the interval being stepped: start afresh from *t */
+        }
+        if (grid[FG_ON] == 0.0 && te > *t) {
+            const long k = n_substeps(te - *t, opt->h);
+            if (k < 0) {
+                return F2BP_STATUS_MAX_STEPS;
+            }
+            grid[FG_TS] = *t;
+            grid[FG_TE] = te;
+            grid[FG_DT] = (te - *t) / (double)k;
+            grid[FG_K] = (double)k;
+            grid[FG_Q] = 0.0;
+            grid[FG_ON] = 1.0;
+        }
+        if (grid[FG_ON] != 0.0) {
+            const double ts = grid[FG_TS], dt = grid[FG_DT];
+            const long k = (long)grid[FG_K];
+            long q = (long)grid[FG_Q];
+            while (q < k) {
+                int status;
+                if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
+                    return F2BP_STATUS_MAX_STEPS;
+                }
+                status = m->step(m->ctx, dt, stats);
+                stats->nsteps += 1;
+                stats->naccept += 1;
+                if (status != F2BP_STATUS_SUCCESS) {
+                    return status;
+                }
+                q += 1;
+                grid[FG_Q] = (double)q;
+                *t = (q == k) ? te : ts + (double)q * dt;
+                if (m->collided(m->ctx, opt)) {
+                    return F2BP_STATUS_COLLISION;
+                }
+            }
+            grid[FG_ON] = 0.0;
+        }
+        m->output(m->ctx, yout + i * m->dim);
+        stats->nout += 1;
+    }
+    return F2BP_STATUS_SUCCESS;
+}
+
+/* ------------------------------------------------------------------------------------------ */
 /* RK4                                                                                        */
 /* ------------------------------------------------------------------------------------------ */
+
+typedef struct rk4_ctx {
+    f2bp_rhs_fn f;
+    const double *p;
+    long n;
+    double *y, *k1, *k2, *k3, *k4, *yt, *yn; /* y: the state; the rest scratch (n each) */
+} rk4_ctx;
+
+static int rk4_step(void *vctx, double dt, f2bp_stats *stats)
+{
+    rk4_ctx *c = (rk4_ctx *)vctx;
+    const long n = c->n;
+    double *y = c->y, *k1 = c->k1, *k2 = c->k2, *k3 = c->k3, *k4 = c->k4, *yt = c->yt;
+    long j;
+    c->f(y, c->p, k1);
+    for (j = 0; j < n; ++j) {
+        yt[j] = y[j] + 0.5 * dt * k1[j];
+    }
+    c->f(yt, c->p, k2);
+    for (j = 0; j < n; ++j) {
+        yt[j] = y[j] + 0.5 * dt * k2[j];
+    }
+    c->f(yt, c->p, k3);
+    for (j = 0; j < n; ++j) {
+        yt[j] = y[j] + dt * k3[j];
+    }
+    c->f(yt, c->p, k4);
+    for (j = 0; j < n; ++j) {
+        c->yn[j] = y[j] + dt / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+    }
+    stats->nfev += 4;
+    if (!all_finite(c->yn, n)) {
+        return F2BP_STATUS_NONFINITE; /* (t, y) stay at the last finite state */
+    }
+    memcpy(y, c->yn, (size_t)n * sizeof(double));
+    return F2BP_STATUS_SUCCESS;
+}
+
+static int rk4_collided(void *vctx, const f2bp_options *opt)
+{
+    return below_floor(((rk4_ctx *)vctx)->y, opt);
+}
+
+static void rk4_output(void *vctx, double *row)
+{
+    const rk4_ctx *c = (const rk4_ctx *)vctx;
+    memcpy(row, c->y, (size_t)c->n * sizeof(double));
+}
+
+/* RK4 from (*t, y) with the grid state `grid` and scratch (6 n doubles) */
+static int rk4_run(f2bp_rhs_fn f, const double *p, long n, double *t, double *y, double *grid,
+                   double *scratch, const double *t_eval, long nout, double *yout,
+                   const f2bp_options *opt, f2bp_stats *stats)
+{
+    rk4_ctx c;
+    fixed_method m;
+    int status;
+    c.f = f;
+    c.p = p;
+    c.n = n;
+    c.y = y;
+    c.k1 = scratch;
+    c.k2 = c.k1 + n;
+    c.k3 = c.k2 + n;
+    c.k4 = c.k3 + n;
+    c.yt = c.k4 + n;
+    c.yn = c.yt + n;
+    m.step = rk4_step;
+    m.collided = rk4_collided;
+    m.output = rk4_output;
+    m.ctx = &c;
+    m.dim = n;
+    if (below_floor(y, opt)) {
+        status = F2BP_STATUS_COLLISION;
+    } else {
+        status = fixed_grid_run(&m, t, grid, t_eval, nout, yout, opt, stats);
+    }
+    stats->t = *t;
+    stats->status = status;
+    return status;
+}
+
+static int rk4_check(long n, const double *t_eval, long nout, double t, const f2bp_options *opt)
+{
+    return n > 0 && nout >= 0 && opt->h > 0.0 && isfinite(opt->h) &&
+           !(opt->sep_index >= 0 && opt->sep_index + 3 > n) && check_times(t_eval, nout, t);
+}
 
 int f2bp_rk4_run(f2bp_rhs_fn f, const double *p, long n, double *t, double *y,
                  const double *t_eval, long nout, double *yout,
                  const f2bp_options *opt, f2bp_stats *stats)
 {
-    double *buf, *k1, *k2, *k3, *k4, *yt, *yn;
-    const double h = opt->h;
-    int status = F2BP_STATUS_SUCCESS;
-    long i, j, q;
-
-    if (n <= 0 || nout < 0 || !(h > 0.0) || !isfinite(h) ||
-        (opt->sep_index >= 0 && opt->sep_index + 3 > n) || !check_times(t_eval, nout, *t)) {
+    double grid[FG_SIZE] = {0.0}, *buf;
+    int status;
+    if (!rk4_check(n, t_eval, nout, *t, opt) ||
+        (buf = (double *)malloc((size_t)(6 * n) * sizeof(double))) == NULL) {
         stats->t = *t;
         stats->status = F2BP_STATUS_BAD_INPUT;
         return F2BP_STATUS_BAD_INPUT;
     }
-    buf = (double *)malloc((size_t)(6 * n) * sizeof(double));
-    if (buf == NULL) {
-        stats->t = *t;
-        stats->status = F2BP_STATUS_BAD_INPUT;
-        return F2BP_STATUS_BAD_INPUT;
-    }
-    k1 = buf;
-    k2 = k1 + n;
-    k3 = k2 + n;
-    k4 = k3 + n;
-    yt = k4 + n;
-    yn = yt + n;
-    if (below_floor(y, opt)) {
-        status = F2BP_STATUS_COLLISION;
-        goto done;
-    }
-    for (i = 0; i < nout; ++i) {
-        const double te = t_eval[i], ts = *t;
-        if (te > ts) {
-            const long ksteps = n_substeps(te - ts, h);
-            double dt;
-            if (ksteps < 0) {
-                status = F2BP_STATUS_MAX_STEPS;
-                goto done;
-            }
-            dt = (te - ts) / (double)ksteps;
-            for (q = 1; q <= ksteps; ++q) {
-                if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
-                    status = F2BP_STATUS_MAX_STEPS;
-                    goto done;
-                }
-                f(y, p, k1);
-                for (j = 0; j < n; ++j) {
-                    yt[j] = y[j] + 0.5 * dt * k1[j];
-                }
-                f(yt, p, k2);
-                for (j = 0; j < n; ++j) {
-                    yt[j] = y[j] + 0.5 * dt * k2[j];
-                }
-                f(yt, p, k3);
-                for (j = 0; j < n; ++j) {
-                    yt[j] = y[j] + dt * k3[j];
-                }
-                f(yt, p, k4);
-                for (j = 0; j < n; ++j) {
-                    yn[j] = y[j] + dt / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
-                }
-                stats->nfev += 4;
-                stats->nsteps += 1;
-                stats->naccept += 1;
-                if (!all_finite(yn, n)) {
-                    status = F2BP_STATUS_NONFINITE; /* (t, y) stay at the last finite state */
-                    goto done;
-                }
-                memcpy(y, yn, (size_t)n * sizeof(double));
-                *t = (q == ksteps) ? te : ts + (double)q * dt;
-                if (below_floor(y, opt)) {
-                    status = F2BP_STATUS_COLLISION;
-                    goto done;
-                }
-            }
-        }
-        memcpy(yout + i * n, y, (size_t)n * sizeof(double));
-        stats->nout += 1;
-    }
-done:
+    status = rk4_run(f, p, n, t, y, grid, buf, t_eval, nout, yout, opt, stats);
     free(buf);
-    stats->t = *t;
-    stats->status = status;
     return status;
+}
+
+/* work: [t, grid (FG_SIZE), y (n), scratch (6 n)] */
+enum { RW_T = 0, RW_GRID = 1, RW_Y = RW_GRID + FG_SIZE };
+
+long f2bp_rk4_work_size(long n)
+{
+    return RW_Y + 7 * n;
+}
+
+int f2bp_rk4_init(double *work, long n, double t0, const double *y0)
+{
+    memset(work, 0, (size_t)f2bp_rk4_work_size(n) * sizeof(double));
+    work[RW_T] = t0;
+    memcpy(work + RW_Y, y0, (size_t)n * sizeof(double));
+    return F2BP_STATUS_SUCCESS;
+}
+
+int f2bp_rk4_run_work(double *work, f2bp_rhs_fn f, const double *p, long n,
+                      const double *t_eval, long nout, double *yout,
+                      const f2bp_options *opt, f2bp_stats *stats)
+{
+    if (!rk4_check(n, t_eval, nout, work[RW_T], opt)) {
+        stats->t = work[RW_T];
+        stats->status = F2BP_STATUS_BAD_INPUT;
+        return F2BP_STATUS_BAD_INPUT;
+    }
+    return rk4_run(f, p, n, work + RW_T, work + RW_Y, work + RW_GRID, work + RW_Y + n, t_eval,
+                   nout, yout, opt, stats);
+}
+
+void f2bp_rk4_current(const double *work, long n, double *t, double *y)
+{
+    *t = work[RW_T];
+    memcpy(y, work + RW_Y, (size_t)n * sizeof(double));
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -962,7 +1087,8 @@ enum {
     SW_Z = 66,    /* scratch z (21) */
     SW_POT = 87,  /* scratch potential output (19) */
     SW_BAK = 106, /* backup of the state 1..30 + cached force (31) */
-    SW_SIZE = 140
+    SW_GRID = 137, /* step grid of the current output interval (FG_SIZE) */
+    SW_SIZE = 143
 };
 
 long f2bp_splitting_work_size(void)
@@ -1128,72 +1254,78 @@ static void spl_s2(double *w, f2bp_rhs_fn potential, const double *p, double tau
     spl_kick(w, 0.5 * tau);
 }
 
+typedef struct spl_ctx {
+    double *w;
+    f2bp_rhs_fn potential;
+    const double *p;
+    double w0, w1; /* Yoshida weights */
+    int order;
+} spl_ctx;
+
+static int spl_step(void *vctx, double dt, f2bp_stats *stats)
+{
+    spl_ctx *c = (spl_ctx *)vctx;
+    double *w = c->w;
+    memcpy(w + SW_BAK, w + 1, SW_NSTATE * sizeof(double));
+    w[SW_BAK + SW_NSTATE] = w[SW_FVALID];
+    if (c->order == 2) {
+        spl_s2(w, c->potential, c->p, dt, stats);
+    } else {
+        spl_s2(w, c->potential, c->p, c->w1 * dt, stats);
+        spl_s2(w, c->potential, c->p, c->w0 * dt, stats);
+        spl_s2(w, c->potential, c->p, c->w1 * dt, stats);
+    }
+    spl_reorth(w + SW_B1);
+    spl_reorth(w + SW_B2);
+    if (!all_finite(w + 1, SW_NSTATE) || !all_finite(w + SW_FP, 9)) {
+        /* restore the last finite state */
+        memcpy(w + 1, w + SW_BAK, SW_NSTATE * sizeof(double));
+        w[SW_FVALID] = 0.0;
+        return F2BP_STATUS_NONFINITE;
+    }
+    return F2BP_STATUS_SUCCESS;
+}
+
+static int spl_collided(void *vctx, const f2bp_options *opt)
+{
+    const double *w = ((const spl_ctx *)vctx)->w;
+    return opt->min_sep > 0.0 && norm3(w + SW_R) < opt->min_sep;
+}
+
+static void spl_output(void *vctx, double *row)
+{
+    spl_to_z(((spl_ctx *)vctx)->w, row, row + 21);
+}
+
 int f2bp_splitting_run(double *work, f2bp_rhs_fn potential, const double *p,
                        const double *t_eval, long nout, double *yout,
                        const f2bp_options *opt, f2bp_stats *stats)
 {
     const double h = opt->h;
-    const double cbrt2 = cbrt(2.0), w1 = 1.0 / (2.0 - cbrt2), w0 = 1.0 - 2.0 * w1;
-    double *w = work;
-    int status = F2BP_STATUS_SUCCESS;
-    long i, q;
+    spl_ctx c;
+    fixed_method m;
+    int status;
 
+    c.w = work;
+    c.potential = potential;
+    c.p = p;
+    c.w1 = 1.0 / (2.0 - cbrt(2.0));
+    c.w0 = 1.0 - 2.0 * c.w1;
+    c.order = opt->order;
+    m.step = spl_step;
+    m.collided = spl_collided;
+    m.output = spl_output;
+    m.ctx = &c;
+    m.dim = 30;
     if (nout < 0 || !(h > 0.0) || !isfinite(h) || (opt->order != 2 && opt->order != 4) ||
-        !check_times(t_eval, nout, w[SW_T])) {
+        !check_times(t_eval, nout, work[SW_T])) {
         status = F2BP_STATUS_BAD_INPUT;
-        goto done;
-    }
-    if (opt->min_sep > 0.0 && norm3(w + SW_R) < opt->min_sep) {
+    } else if (spl_collided(&c, opt)) {
         status = F2BP_STATUS_COLLISION;
-        goto done;
+    } else {
+        status = fixed_grid_run(&m, work + SW_T, work + SW_GRID, t_eval, nout, yout, opt, stats);
     }
-    for (i = 0; i < nout; ++i) {
-        const double te = t_eval[i], ts = w[SW_T];
-        if (te > ts) {
-            const long ksteps = n_substeps(te - ts, h);
-            double dt;
-            if (ksteps < 0) {
-                status = F2BP_STATUS_MAX_STEPS;
-                goto done;
-            }
-            dt = (te - ts) / (double)ksteps;
-            for (q = 1; q <= ksteps; ++q) {
-                if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
-                    status = F2BP_STATUS_MAX_STEPS;
-                    goto done;
-                }
-                memcpy(w + SW_BAK, w + 1, SW_NSTATE * sizeof(double));
-                w[SW_BAK + SW_NSTATE] = w[SW_FVALID];
-                if (opt->order == 2) {
-                    spl_s2(w, potential, p, dt, stats);
-                } else {
-                    spl_s2(w, potential, p, w1 * dt, stats);
-                    spl_s2(w, potential, p, w0 * dt, stats);
-                    spl_s2(w, potential, p, w1 * dt, stats);
-                }
-                spl_reorth(w + SW_B1);
-                spl_reorth(w + SW_B2);
-                stats->nsteps += 1;
-                stats->naccept += 1;
-                if (!all_finite(w + 1, SW_NSTATE) || !all_finite(w + SW_FP, 9)) {
-                    /* restore the last finite state */
-                    memcpy(w + 1, w + SW_BAK, SW_NSTATE * sizeof(double));
-                    w[SW_FVALID] = 0.0;
-                    status = F2BP_STATUS_NONFINITE;
-                    goto done;
-                }
-                w[SW_T] = (q == ksteps) ? te : ts + (double)q * dt;
-                if (opt->min_sep > 0.0 && norm3(w + SW_R) < opt->min_sep) {
-                    status = F2BP_STATUS_COLLISION;
-                    goto done;
-                }
-            }
-        }
-        spl_to_z(w, yout + 30 * i, yout + 30 * i + 21);
-        stats->nout += 1;
-    }
-done:
-    stats->t = w[SW_T];
+    stats->t = work[SW_T];
     stats->status = status;
     return status;
 }

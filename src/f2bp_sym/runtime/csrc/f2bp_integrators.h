@@ -90,11 +90,23 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y);
 #define F2BP_DOP853_COMPENSATED_RTOL 1e-13
 int f2bp_dop853_set_precision(double *work, int mode);
 
-/* ---- RK4: classical fixed-step Runge-Kutta.  From the current (*t, y) to each t_eval[i] the
- * stepper takes k = max(1, ceil((t_eval[i] - t) / h - 1e-9)) equal steps of (t_eval[i] - t) / k,
- * so the step never exceeds h (beyond a relative 1e-9) and every output is a grid point; with
- * t_eval on a grid of multiples of h all steps are h.  On return (*t, y) is the state at the
- * last output written (or at the step where a stop condition fired). */
+/* ---- RK4: classical fixed-step Runge-Kutta.  From the time t_a where an output interval starts
+ * (t0 or the previous output time) to t_eval[i] the stepper takes
+ * k = max(1, ceil((t_eval[i] - t_a) / h - 1e-9)) equal steps of (t_eval[i] - t_a) / k, so the
+ * step never exceeds h (beyond a relative 1e-9) and every output is a grid point; with t_eval on
+ * a grid of multiples of h all steps are h.
+ * f2bp_rk4_init / f2bp_rk4_run_work keep the state and the step grid of the current interval in
+ * work (f2bp_rk4_work_size(n) doubles): a run stopped by its step budget inside an interval
+ * resumes on the same grid, so the results do not depend on where calls end.
+ * f2bp_rk4_run (state in (*t, y), no work) re-divides the rest of an interval when it is
+ * resumed inside it; on return (*t, y) is the state at the last output written (or at the step
+ * where a stop condition fired). */
+long f2bp_rk4_work_size(long n);
+int f2bp_rk4_init(double *work, long n, double t0, const double *y0);
+int f2bp_rk4_run_work(double *work, f2bp_rhs_fn f, const double *p, long n,
+                      const double *t_eval, long nout, double *yout,
+                      const f2bp_options *opt, f2bp_stats *stats);
+void f2bp_rk4_current(const double *work, long n, double *t, double *y);
 int f2bp_rk4_run(f2bp_rhs_fn f, const double *p, long n, double *t, double *y,
                  const double *t_eval, long nout, double *yout,
                  const f2bp_options *opt, f2bp_stats *stats);
@@ -106,7 +118,8 @@ int f2bp_rk4_run(f2bp_rhs_fn f, const double *p, long n, double *t, double *y,
  * with R1(t0) = R1_0 (NULL: identity).  H = |pl|^2/(2m) + T_rot1 + T_rot2 + V is split into
  * the exact flows: drift of r, free rotation of each body (principal-axis rotations, symmetric
  * sequence 1,2,3,2,1) and the potential kick; Strang (order 2) or Yoshida (order 4) composition.
- * Step rule for outputs as for RK4.  Each output row has 30 entries: z (21) then R1 (9, row-major). */
+ * Step rule for outputs as for RK4 (the grid of the current interval is kept in work, so a resumed
+ * run continues on it).  Each output row has 30 entries: z (21) then R1 (9, row-major). */
 long f2bp_splitting_work_size(void);
 int f2bp_splitting_init(double *work, const double *z0, const double *R1_0, const double *p,
                         double t0);
