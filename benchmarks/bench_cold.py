@@ -4,7 +4,8 @@
 measured inside the process from its first statement) on stdout.  Tasks:
 
 * ``f2bp JOB.json``: import f2bp_sym, load the Didymos scenario, get the C backend (compiles it
-  unless F2BP_SYM_CACHE already holds the library), simulate with dop853.
+  unless F2BP_SYM_CACHE already holds the library), simulate with dop853.  The output also says
+  whether f2bp_sym's bytecode came from a .pyc file (``bytecode``).
 * ``heyoka-json JOB.json``: import heyoka, read generated/expressions_o2.json with SymPy
   (``f2bp_sym.codegen.generate.load_spec``), ``from_sympy``, build ``taylor_adaptive`` (JIT),
   propagate over the grid.
@@ -49,7 +50,17 @@ def task_f2bp(job: dict) -> dict:
                             atol=job["tol"])
     t["run"] = time.perf_counter() - t0
     return {"phases": t, "final": sol.z[-1].tolist(), "nsteps": sol.nsteps,
-            "status": sol.status}
+            "status": sol.status, "bytecode": _bytecode_mode(f2bp_sym)}
+
+
+def _bytecode_mode(module) -> str:
+    """Whether ``module`` was imported from cached bytecode or compiled from source in this
+    process (PYTHONDONTWRITEBYTECODE=1 with no __pycache__, e.g. an editable install in such an
+    environment, costs tens of milliseconds of compilation at every start)."""
+    import os
+
+    cached = getattr(module.__spec__, "cached", None)
+    return "cached .pyc" if cached and os.path.exists(cached) else "compiled from source"
 
 
 def _heyoka_run(hy, system, job, t, ta=None):

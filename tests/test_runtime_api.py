@@ -678,3 +678,179 @@ def test_params_from_integrals_rejects_off_centre_bodies():
 
     with pytest.raises(F2BPInputError, match="T1: centre of mass"):
         fb.Params.from_integrals(G=1.0, T1=OffCentre(), T2=T, order=2)
+
+
+# ---- fast paths: scalar calls, lazy imports, the compiler-free library cache ----------------
+
+_ALL_FUNCS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities")
+
+
+@generated
+def test_scalar_fast_path_bitwise_equals_batch():
+    """One state through the scalar path (any input form) gives bit for bit the batch row."""
+    z, p = _triaxial()
+    zs = z + 0.01 * np.random.default_rng(3).normal(size=(4, 21))
+    wide = np.zeros((4, 42))
+    wide[:, ::2] = zs
+    readonly = zs.copy()
+    readonly.setflags(write=False)
+    for name in _ALL_FUNCS:
+        fn = getattr(f2bp_sym, name)
+        batch = fn(zs, p)
+        for k in range(4):
+            forms = [zs[k], list(zs[k]), tuple(zs[k]), wide[k, ::2], readonly[k],
+                     zs[k].astype(">f8"), zs[k].astype(np.longdouble)]
+            for zk in forms:
+                for pk in (p, p.vector, p.vector.copy(), list(p.vector)):
+                    got = fn(zk, pk)
+                    assert np.shape(got) == np.shape(batch[k]), name
+                    assert np.array_equal(got, batch[k]), (name, k, type(zk), type(pk))
+        assert type(fn(z, p)) is (np.float64 if name in ("energy", "casimir") else np.ndarray)
+    out = f2bp_sym.rhs(z, p)
+    assert out.dtype == np.float64 and out.flags.writeable and out.flags.c_contiguous
+    assert f2bp_sym.jacobian(z, p).shape == (21, 21)
+    out[:] = 0.0  # results are fresh arrays: the next call is not affected
+    assert np.array_equal(f2bp_sym.rhs(z, p), f2bp_sym.rhs(zs[:1] * 0 + z, p)[0])
+
+
+@generated
+def test_scalar_path_sees_current_parameter_values():
+    """The cached parameter pointer is only used for read-only vectors (Params); a writable
+    raw vector is read afresh on every call, and switching Params objects switches p."""
+    z, p = _triaxial()
+    q = Params(G=2.0, m1=1.0, m2=0.3, I1=(0.35, 0.42, 0.55), I2=(0.06, 0.075, 0.09))
+    raw = p.vector.copy()
+    a = f2bp_sym.rhs(z, raw)
+    raw[0] = 2.0  # G: now the same as q
+    b = f2bp_sym.rhs(z, raw)
+    assert not np.array_equal(a, b) and np.array_equal(b, f2bp_sym.rhs(z, q))
+    for _ in range(2):
+        assert np.array_equal(f2bp_sym.rhs(z, p), a)
+        assert np.array_equal(f2bp_sym.rhs(z, q), b)
+    be = B.get_backend(2, "c")
+    assert np.array_equal(be.evaluate("rhs", z, p.vector), a)
+
+
+@generated
+@pytest.mark.parametrize(
+    "z,match",
+    [
+        (np.zeros(20), r"z must have shape \(21,\) or \(n, 21\), got shape \(20,\)"),
+        (np.zeros((21, 1)), r"got shape \(21, 1\)"),
+        (np.zeros((2, 20)), r"got shape \(2, 20\)"),
+        (np.zeros(()), r"z must have shape \(21,\) or \(n, 21\)"),
+        ("abc", r"z must be an array of shape \(21,\) or \(n, 21\), got 'abc'"),
+        ([1.0] * 20 + ["x"], "z must be an array"),
+    ],
+)
+def test_scalar_path_validation(z, match):
+    _, p = _triaxial()
+    for name in ("rhs", "energy"):
+        with pytest.raises(F2BPInputError, match=match):
+            getattr(f2bp_sym, name)(z, p)
+
+
+@generated
+def test_parameter_validation_on_the_fast_path():
+    z, p = _triaxial()
+    with pytest.raises(F2BPInputError, match="length 40"):
+        f2bp_sym.rhs(z, np.zeros(40))
+    bad = p.vector.copy()
+    bad[5] = np.nan
+    with pytest.raises(F2BPInputError, match="p has non-finite entries"):
+        f2bp_sym.rhs(z, bad)
+    with pytest.raises(F2BPInputError, match="1-D parameter vector"):
+        f2bp_sym.rhs(z, p.vector.reshape(3, 13))
+    with pytest.raises(F2BPInputError, match="p must be a Params or a parameter vector"):
+        f2bp_sym.rhs(z, "p")
+    with pytest.raises(F2BPInputError, match="backend must be one of"):
+        f2bp_sym.rhs(z, p, backend="fortran")
+    with pytest.raises(F2BPInputError, match=r"p must have length 39, got shape \(40,\)"):
+        B.get_backend(2, "c").evaluate("rhs", z, np.zeros(40))
+
+
+def test_import_is_lazy():
+    """``import f2bp_sym`` loads Params and the errors only; integrators, backends, shapes and
+    the compiler machinery come on first use, and the public names all resolve."""
+    code = (
+        "import sys, f2bp_sym; "
+        "heavy = [m for m in ('f2bp_sym.runtime.integrate', 'f2bp_sym.runtime.backends', "
+        "'f2bp_sym.runtime.cbuild', 'f2bp_sym.runtime.shapes', 'f2bp_sym.runtime.mesh', "
+        "'f2bp_sym.runtime.scenario', 'sympy', 'jinja2', 'matplotlib') if m in sys.modules]; "
+        "assert not heavy, heavy; "
+        "from f2bp_sym import (Params, rhs, jacobian, energy, casimir, potential, velocities, "
+        "simulate, METHODS, Solution, F2BPInputError, InertiaIntegrals, inertia_integrals); "
+        "assert METHODS == ('dop853', 'rk4', 'splitting'); "
+        "assert set(f2bp_sym.__all__) <= set(dir(f2bp_sym)); "
+        "from f2bp_sym.runtime import backends as B; "
+        "assert 'f2bp_sym.runtime.pysteppers' not in sys.modules; "
+        "assert B.PyDop853.__module__ == 'f2bp_sym.runtime.pysteppers'; "
+        "ns = {}; exec('from f2bp_sym import *', ns); assert 'simulate' in ns; print('ok')"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0 and "ok" in res.stdout, res.stderr
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        f2bp_sym.nonexistent  # noqa: B018
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        B.nonexistent  # noqa: B018
+
+
+@generated
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_cached_backend_loads_without_compiler_probe(tmp_path):
+    """With the library in the cache, a fresh process neither runs the compiler nor loads
+    subprocess/hashlib (the *.key fingerprint maps straight to the library)."""
+    import os
+
+    env = dict(os.environ)
+    cache = os.environ.get("F2BP_SYM_CACHE")
+    code = ("import sys, f2bp_sym; from f2bp_sym.runtime import backends as B; "
+            "be = B.get_backend(2, 'c'); assert be.name == 'c'; "
+            "bad = [m for m in ('subprocess', 'hashlib', 'tempfile', 'importlib.resources') "
+            "if m in sys.modules]; print(bad)")
+    B.get_backend(2, "c")  # the library (and its key file) is in this cache now
+    if cache is not None:
+        env["F2BP_SYM_CACHE"] = cache
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]", res.stdout
+
+
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_cbuild_fast_path_key_covers_compiler_and_sources(tmp_path, monkeypatch):
+    monkeypatch.setenv("F2BP_SYM_CACHE", str(tmp_path / "cache"))
+    calls = []
+    real_version = cbuild._compiler_version
+
+    def counting(argv):
+        calls.append(argv)
+        return real_version(argv)
+
+    monkeypatch.setattr(cbuild, "_compiler_version", counting)
+    src = [("ok.c", "int f2bp_fast_probe(void);\nint f2bp_fast_probe(void) { return 7; }\n")]
+    p1 = cbuild.build_shared_library("fastprobe", src)
+    assert len(calls) == 1 and len(list((tmp_path / "cache").glob("fastprobe-*.key"))) == 1
+    # cached: no compiler probe, same library
+    assert cbuild.build_shared_library("fastprobe", src) == p1 and len(calls) == 1
+    # a new source or new flags: the full key again (and a new library)
+    src2 = [("ok.c", src[0][1].replace("7", "8"))]
+    assert cbuild.build_shared_library("fastprobe", src2) != p1 and len(calls) == 2
+    assert cbuild.build_shared_library("fastprobe", src, extra_flags=["-DY=1"]) != p1
+    assert len(calls) == 3
+    # another compiler binary (identity) takes the full path; its version text decides
+    ident = cbuild._compiler_identity(cbuild.find_compiler())
+    assert ident is not None
+    monkeypatch.setattr(cbuild, "_compiler_identity", lambda argv: ident + "-upgraded")
+    assert cbuild.build_shared_library("fastprobe", src) == p1 and len(calls) == 4
+    monkeypatch.undo()
+    # a compiler script (e.g. a wrapper) never takes the fast path
+    monkeypatch.setenv("F2BP_SYM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(cbuild, "_compiler_version", counting)
+    wrapper = tmp_path / "cc-wrapper"
+    wrapper.write_text(f'#!/bin/sh\nexec {cbuild.find_compiler()[0]} "$@"\n')
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CC", str(wrapper))
+    assert cbuild._compiler_identity([str(wrapper)]) is None
+    pw = cbuild.build_shared_library("fastprobe", src)
+    assert cbuild.build_shared_library("fastprobe", src) == pw and len(calls) == 6
+    assert cbuild.load_library(pw).f2bp_fast_probe() == 7

@@ -8,18 +8,24 @@ first use and cached)::
     sol = simulate(z0, p, t_eval, method="dop853", rtol=1e-12, atol=1e-12)
 
 See docs/architecture.md for the state vector z (21) and the parameter vector p.
+
+Start-up is kept cheap: ``Params`` and the errors are imported with the package, the
+integrators (``simulate``, ``METHODS``, ``Solution``), the backends and the shape tools
+(``InertiaIntegrals``, ``inertia_integrals``) on first use (PEP 562 module ``__getattr__``).
 """
 
 from __future__ import annotations
 
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from .runtime.errors import F2BPInputError
-from .runtime.integrate import METHODS, Solution, simulate
 from .runtime.params import Params
-from .runtime.shapes import InertiaIntegrals, inertia_integrals
+
+if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getattr__)
+    import numpy as np
+
+    from .runtime.integrate import METHODS, Solution, simulate
+    from .runtime.shapes import InertiaIntegrals, inertia_integrals
 
 __all__ = [
     "METHODS",
@@ -39,12 +45,40 @@ __all__ = [
 
 __version__ = "0.1.0"
 
+#: public names imported from their module on first access
+_LAZY = {
+    "METHODS": "integrate",
+    "Solution": "integrate",
+    "simulate": "integrate",
+    "InertiaIntegrals": "shapes",
+    "inertia_integrals": "shapes",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module == "integrate":
+        from .runtime import integrate as mod  # noqa: PLC0415
+    elif module == "shapes":
+        from .runtime import shapes as mod  # noqa: PLC0415
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(mod, name)
+    globals()[name] = value  # later look-ups do not come here again
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 def _evaluate(name: str, z: Any, p: Any, backend: str) -> np.ndarray:
-    from .runtime import backends
+    # first call: import the backends, then call their evaluate directly from now on
+    global _evaluate
+    from .runtime.backends import evaluate  # noqa: PLC0415
 
-    order, vec = backends.resolve_params(p)
-    return backends.get_backend(order, backend).evaluate(name, z, vec)
+    _evaluate = evaluate
+    return evaluate(name, z, p, backend)
 
 
 def rhs(z: Any, p: Any, backend: str = "c") -> np.ndarray:

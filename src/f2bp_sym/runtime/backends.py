@@ -1,10 +1,10 @@
 """Backends: the generated NumPy and C code, and the time steppers that drive them.
 
 * :class:`NumpyBackend` imports ``f2bp_sym._generated.f2bp_o{N}_numpy``.
-* :class:`CBackend` compiles ``f2bp_o{N}.c`` (found with :mod:`importlib.resources` in the
-  package ``f2bp_sym._generated``) together with ``csrc/f2bp_integrators.c`` and a small glue
-  source (the attitude-augmented right-hand side) into one shared library per order
-  (:mod:`.cbuild`, cached), loaded with ctypes.
+* :class:`CBackend` compiles ``f2bp_o{N}.c`` (found in the folder of the package
+  ``f2bp_sym._generated``, else with :mod:`importlib.resources`) together with
+  ``csrc/f2bp_integrators.c`` and a small glue source (the attitude-augmented right-hand
+  side) into one shared library per order (:mod:`.cbuild`, cached), loaded with ctypes.
 * :func:`get_backend` returns a cached backend; ``"c"`` falls back to ``"numpy"`` with a one-line
   warning when no C compiler is available (a failing compilation is raised, never hidden).
 
@@ -14,27 +14,31 @@ Steppers (same interface for both backends, used by :func:`f2bp_sym.runtime.inte
 steppers run the whole stepping loop in C (:class:`CDop853`, :class:`CRK4`, :class:`CSplitting`);
 the NumPy fallback (:class:`PyDop853`, :class:`PyRK4`, :class:`PySplitting`) is a line-by-line
 Python port of the same algorithms (same coefficients, step control and output rules), slow but
-without a compiler.
+without a compiler; it lives in :mod:`.pysteppers`, imported on first access to one of its names
+through this module.
 """
 
 from __future__ import annotations
 
+import _thread
 import ctypes
 import importlib
-import importlib.resources
+import importlib.util
 import math
-import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import cbuild
 from .errors import F2BPInputError
 from .params import Params, nparams
+
+if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (module __getattr__)
+    from .pysteppers import PyDop853, PyRK4, PySplitting, sym3_eigen  # noqa: F401
 
 __all__ = [
     "BACKENDS",
@@ -53,6 +57,7 @@ __all__ = [
     "StepStats",
     "build_integrator_library",
     "declare_integrators",
+    "evaluate",
     "function_pointer",
     "get_backend",
     "integrator_sources",
@@ -121,6 +126,13 @@ def resolve_params(p: Any) -> tuple[int, np.ndarray]:
     if not np.all(np.isfinite(vec)):
         raise F2BPInputError("p has non-finite entries")
     return order, vec
+
+
+def evaluate(name: str, z: Any, p: Any, backend: str = "c") -> Any:
+    """One generated function (``name`` in :data:`FUNCTIONS`) at z (21,) or (n, 21) for a
+    :class:`Params` or a raw parameter vector (the public ``f2bp_sym.rhs`` etc.)."""
+    order, vec = resolve_params(p)
+    return get_backend(order, backend).evaluate(name, z, vec)
 
 
 # --------------------------------------------------------------------------------------------
@@ -235,6 +247,13 @@ def _shape_output(name: str, out: np.ndarray, batch: bool) -> np.ndarray:
     return out
 
 
+_F64 = np.dtype(np.float64)
+_ZSHAPE = (NSTATE,)
+_ZBUF = ctypes.c_double * NSTATE
+#: ctypes output buffers of the scalar calls (wrapped by np.frombuffer: no address look-up)
+_OUTBUF = {name: ctypes.c_double * length for name, length in FUNCTIONS.items()}
+
+
 def _check_z(z: Any) -> np.ndarray:
     try:
         arr = np.ascontiguousarray(z, dtype=np.float64)
@@ -325,7 +344,14 @@ void f2bp_glue_o{N}_rhs_attitude(const double *y, const double *p, double *out)
 
 
 def _generated_text(fname: str) -> str:
-    res = importlib.resources.files(GENERATED_PACKAGE) / fname
+    spec = importlib.util.find_spec(GENERATED_PACKAGE)
+    for folder in (spec.submodule_search_locations or ()) if spec is not None else ():
+        path = Path(folder) / fname
+        if path.is_file():
+            return path.read_text()
+    from importlib import resources  # noqa: PLC0415 - e.g. an installation in a zip file
+
+    res = resources.files(GENERATED_PACKAGE) / fname
     if not res.is_file():
         raise GeneratedCodeMissing(
             f"generated C code {fname} not found in {GENERATED_PACKAGE}: run `make derive`"
@@ -353,12 +379,17 @@ class CBackend:
         )
         self.lib = declare_integrators(cbuild.load_library(path))
         self._fn = {}
+        self._scalar = {}
         self._batch = {}
         for fname in FUNCTIONS:
             fn = getattr(self.lib, f"f2bp_o{N}_{fname}")
             fn.restype = None
             fn.argtypes = [_VP, _VP, _VP]
             self._fn[fname] = fn
+            # the same function without argtypes, for ctypes buffers only (no conversions)
+            sfn = self.lib[f"f2bp_o{N}_{fname}"]
+            sfn.restype = None
+            self._scalar[fname] = sfn
             bfn = getattr(self.lib, f"f2bp_o{N}_{fname}_batch")
             bfn.restype = None
             bfn.argtypes = [_L, _VP, _VP, _VP]
@@ -367,31 +398,58 @@ class CBackend:
         self.potential_ptr = function_pointer(self.lib, f"f2bp_o{N}_potential")
         self.rhs_attitude_ptr = function_pointer(self.lib, f"f2bp_glue_o{N}_rhs_attitude")
 
-    def evaluate(self, name: str, z: Any, p: np.ndarray) -> np.ndarray:
-        arr = _check_z(z)
+    #: (parameter array, ctypes pointer to its data) of the last read-only p (a Params vector)
+    _p_last: tuple[np.ndarray, ctypes.c_void_p] | None = None
+
+    def _p_arg(self, p: Any) -> ctypes.c_void_p | ctypes.Array:
+        """``p`` as a ctypes argument: a cached pointer for the (read-only) vector of a
+        :class:`Params` seen last, else a copy of the validated values."""
+        last = self._p_last
+        if last is not None and last[0] is p:
+            return last[1]
         p = np.ascontiguousarray(p, dtype=np.float64)
         if p.shape != (self.nparams,):
             raise F2BPInputError(f"p must have length {self.nparams}, got shape {p.shape}")
-        length = FUNCTIONS[name]
+        if p.flags.writeable:  # the caller may change it: pass the current values
+            return (ctypes.c_double * p.size).from_buffer_copy(p)
+        arg = ctypes.c_void_p(p.ctypes.data)
+        self._p_last = (p, arg)  # keeps p (hence the memory arg points to) alive
+        return arg
+
+    def evaluate(self, name: str, z: Any, p: np.ndarray) -> np.ndarray:
+        if (type(z) is np.ndarray and z.dtype is _F64 and z.shape == _ZSHAPE
+                and z.flags.c_contiguous):
+            arr = z  # fast path: one state, already float64 and contiguous
+        else:
+            arr = _check_z(z)
+        parg = self._p_arg(p)
         if arr.ndim == 1:
-            out = np.empty(length)
-            self._fn[name](_ptr(arr), _ptr(p), _ptr(out))
-            return _shape_output(name, out, False)
+            # ctypes buffers in and out: no numpy address look-ups (~1.5 us each)
+            out = _OUTBUF[name]()
+            self._scalar[name](_ZBUF.from_buffer_copy(arr), parg, out)
+            if name in ("energy", "casimir"):
+                return np.float64(out[0])
+            res = np.frombuffer(out, dtype=np.float64)
+            return res.reshape(21, 21) if name == "jacobian" else res
+        length = FUNCTIONS[name]
         out = np.empty((arr.shape[0], length))
         if arr.shape[0]:
-            self._batch[name](arr.shape[0], _ptr(arr), _ptr(p), _ptr(out))
+            self._batch[name](arr.shape[0], _ptr(arr), parg, _ptr(out))
         return _shape_output(name, out, True)
 
 
 _BACKENDS: dict[tuple[int, str], CBackend | NumpyBackend] = {}
-_BLOCK = threading.Lock()
+_BLOCK = _thread.allocate_lock()
 
 
 def get_backend(order: int, backend: str = "c") -> CBackend | NumpyBackend:
     """The (cached) backend for ``order``; ``"c"`` falls back to NumPy without a compiler."""
+    key = (order, backend)
+    be = _BACKENDS.get(key)  # lock-free when it exists (dict reads are atomic)
+    if be is not None:
+        return be
     if backend not in BACKENDS:
         raise F2BPInputError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    key = (order, backend)
     with _BLOCK:
         be = _BACKENDS.get(key)
         if be is not None:
@@ -567,515 +625,17 @@ class CSplitting(_CStepper):
         return t.value, y
 
 
-# ---- NumPy ports ----------------------------------------------------------------------------
-# DOP853 coefficients [Hairer, Norsett, Wanner; dop853], same layout as in f2bp_integrators.c:
-# stage 0 = f(y), 1..11 = stages 2..12, 12 = f(y_new), 13..15 = extra stages of dense output.
-
-_A = np.zeros((16, 16))
-_A[1, 0] = 5.26001519587677318785587544488e-2
-_A[2, :2] = [1.97250569845378994544595329183e-2, 5.91751709536136983633785987549e-2]
-_A[3, [0, 2]] = [2.95875854768068491816892993775e-2, 8.87627564304205475450678981324e-2]
-_A[4, [0, 2, 3]] = [2.41365134159266685502369798665e-1, -8.84549479328286085344864962717e-1,
-                    9.24834003261792003115737966543e-1]
-_A[5, [0, 3, 4]] = [3.7037037037037037037037037037e-2, 1.70828608729473871279604482173e-1,
-                    1.25467687566822425016691814123e-1]
-_A[6, [0, 3, 4, 5]] = [3.7109375e-2, 1.70252211019544039314978060272e-1,
-                       6.02165389804559606850219397283e-2, -1.7578125e-2]
-_A[7, [0, 3, 4, 5, 6]] = [3.70920001185047927108779319836e-2, 1.70383925712239993810214054705e-1,
-                          1.07262030446373284651809199168e-1, -1.53194377486244017527936158236e-2,
-                          8.27378916381402288758473766002e-3]
-_A[8, [0, 3, 4, 5, 6, 7]] = [6.24110958716075717114429577812e-1, -3.36089262944694129406857109825,
-                             -8.68219346841726006818189891453e-1, 2.75920996994467083049415600797e1,
-                             2.01540675504778934086186788979e1, -4.34898841810699588477366255144e1]
-_A[9, [0, 3, 4, 5, 6, 7, 8]] = [
-    4.77662536438264365890433908527e-1, -2.48811461997166764192642586468,
-    -5.90290826836842996371446475743e-1, 2.12300514481811942347288949897e1,
-    1.52792336328824235832596922938e1, -3.32882109689848629194453265587e1,
-    -2.03312017085086261358222928593e-2]
-_A[10, [0, 3, 4, 5, 6, 7, 8, 9]] = [
-    -9.3714243008598732571704021658e-1, 5.18637242884406370830023853209,
-    1.09143734899672957818500254654, -8.14978701074692612513997267357,
-    -1.85200656599969598641566180701e1, 2.27394870993505042818970056734e1,
-    2.49360555267965238987089396762, -3.0467644718982195003823669022]
-_A[11, [0, 3, 4, 5, 6, 7, 8, 9, 10]] = [
-    2.27331014751653820792359768449, -1.05344954667372501984066689879e1,
-    -2.00087205822486249909675718444, -1.79589318631187989172765950534e1,
-    2.79488845294199600508499808837e1, -2.85899827713502369474065508674,
-    -8.87285693353062954433549289258, 1.23605671757943030647266201528e1,
-    6.43392746015763530355970484046e-1]
-_A[13, [0, 6, 7, 8, 9, 10, 11, 12]] = [
-    5.61675022830479523392909219681e-2, 2.53500210216624811088794765333e-1,
-    -2.46239037470802489917441475441e-1, -1.24191423263816360469010140626e-1,
-    1.5329179827876569731206322685e-1, 8.20105229563468988491666602057e-3,
-    7.56789766054569976138603589584e-3, -8.298e-3]
-_A[14, [0, 5, 6, 7, 10, 11, 12, 13]] = [
-    3.18346481635021405060768473261e-2, 2.83009096723667755288322961402e-2,
-    5.35419883074385676223797384372e-2, -5.49237485713909884646569340306e-2,
-    -1.08347328697249322858509316994e-4, 3.82571090835658412954920192323e-4,
-    -3.40465008687404560802977114492e-4, 1.41312443674632500278074618366e-1]
-_A[15, [0, 5, 6, 7, 8, 12, 13, 14]] = [
-    -4.28896301583791923408573538692e-1, -4.69762141536116384314449447206,
-    7.68342119606259904184240953878, 4.06898981839711007970213554331,
-    3.56727187455281109270669543021e-1, -1.39902416515901462129418009734e-3,
-    2.9475147891527723389556272149, -9.15095847217987001081870187138]
-_B = np.zeros(12)
-_B[[0, 5, 6, 7, 8, 9, 10, 11]] = [
-    5.42937341165687622380535766363e-2, 4.45031289275240888144113950566,
-    1.89151789931450038304281599044, -5.8012039600105847814672114227,
-    3.1116436695781989440891606237e-1, -1.52160949662516078556178806805e-1,
-    2.01365400804030348374776537501e-1, 4.47106157277725905176885569043e-2]
-_BHH = (0.244094488188976377952755905512, 0.733846688281611857341361741547,
-        0.220588235294117647058823529412e-1)
-_ER = np.zeros(12)
-_ER[[0, 5, 6, 7, 8, 9, 10, 11]] = [
-    0.1312004499419488073250102996e-1, -0.1225156446376204440720569753e1,
-    -0.4957589496572501915214079952, 0.1664377182454986536961530415e1,
-    -0.3503288487499736816886487290, 0.3341791187130174790297318841,
-    0.8192320648511571246570742613e-1, -0.2235530786388629525884427845e-1]
-_DD = np.zeros((4, 16))
-_DENSE_COLS = [0, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15]
-_DD[0, _DENSE_COLS] = [
-    -0.84289382761090128651353491142e1, 0.56671495351937776962531783590,
-    -0.30689499459498916912797304727e1, 0.23846676565120698287728149680e1,
-    0.21170345824450282767155149946e1, -0.87139158377797299206789907490,
-    0.22404374302607882758541771650e1, 0.63157877876946881815570249290,
-    -0.88990336451333310820698117400e-1, 0.18148505520854727256656404962e2,
-    -0.91946323924783554000451984436e1, -0.44360363875948939664310572000e1]
-_DD[1, _DENSE_COLS] = [
-    0.10427508642579134603413151009e2, 0.24228349177525818288430175319e3,
-    0.16520045171727028198505394887e3, -0.37454675472269020279518312152e3,
-    -0.22113666853125306036270938578e2, 0.77334326684722638389603898808e1,
-    -0.30674084731089398182061213626e2, -0.93321305264302278729567221706e1,
-    0.15697238121770843886131091075e2, -0.31139403219565177677282850411e2,
-    -0.93529243588444783865713862664e1, 0.35816841486394083752465898540e2]
-_DD[2, _DENSE_COLS] = [
-    0.19985053242002433820987653617e2, -0.38703730874935176555105901742e3,
-    -0.18917813819516756882830838328e3, 0.52780815920542364900561016686e3,
-    -0.11573902539959630126141871134e2, 0.68812326946963000169666922661e1,
-    -0.10006050966910838403183860980e1, 0.77771377980534432092869265740,
-    -0.27782057523535084065932004339e1, -0.60196695231264120758267380846e2,
-    0.84320405506677161018159903784e2, 0.11992291136182789328035130030e2]
-_DD[3, _DENSE_COLS] = [
-    -0.25693933462703749003312586129e2, -0.15418974869023643374053993627e3,
-    -0.23152937917604549567536039109e3, 0.35763911791061412378285349910e3,
-    0.93405324183624310003907691704e2, -0.37458323136451633156875139351e2,
-    0.10409964950896230045147246184e3, 0.29840293426660503123344363579e2,
-    -0.43533456590011143754432175058e2, 0.96324553959188282948394950600e2,
-    -0.39177261675615439165231486172e2, -0.14972683625798562581422125276e3]
-_SAFE, _FAC1, _FAC2 = 0.9, 0.333, 6.0
-_EPS = np.finfo(float).eps
+# ---- NumPy ports: in .pysteppers, imported on first use --------------------------------------
 
 
-def _below(y: np.ndarray, min_sep: float, sep_index: int) -> bool:
-    if sep_index < 0 or not min_sep > 0.0:
-        return False
-    return math.sqrt(float(y[sep_index] ** 2 + y[sep_index + 1] ** 2 + y[sep_index + 2] ** 2)) \
-        < min_sep
+def __getattr__(name: str) -> Any:
+    """``PyDop853``, ``PyRK4``, ``PySplitting``, ``sym3_eigen`` and the DOP853 coefficient tables
+    (``_A``, ``_B``, ...) live in :mod:`.pysteppers`, imported on first access."""
+    if not name.startswith("__"):
+        from . import pysteppers  # noqa: PLC0415
 
-
-def _n_substeps(dt: float, h: float) -> int:
-    return max(1, math.ceil(dt / h - 1e-9))
-
-
-def _check_times(t_eval: np.ndarray, t_first: float) -> bool:
-    return bool(np.all(np.isfinite(t_eval)) and (t_eval.size == 0 or t_eval[0] >= t_first)
-                and np.all(np.diff(t_eval) >= 0))
-
-
-class PyDop853:
-    """NumPy port of the C DOP853 (``f(y) -> ydot``)."""
-
-    def __init__(self, f, y0, t0: float, *, rtol: float, atol: float, t_end: float,
-                 h0: float = 0.0, hmax: float = 0.0, min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
-        self.f = f
-        self.y = np.array(y0, dtype=np.float64)
-        self.dim = self.y.size
-        self.t = float(t0)
-        self.t_old = self.t
-        self.h = 0.0
-        self.h_old = 0.0
-        self.h0 = h0 or 0.0
-        self.hmax = hmax if hmax and hmax > 0 else math.inf
-        self.t_end = t_end
-        self.rtol = rtol
-        self.atol = np.array(atol, dtype=np.float64) if np.ndim(atol) > 0 else float(atol)
-        self.min_sep, self.sep_index = min_sep or 0.0, sep_index
-        self.k = np.zeros((16, self.dim))
-        self.rc = np.zeros((8, self.dim))
-        self.started = self.reject = self.dense = self.nonfin = False
-        self.stats = StepStats(t=self.t)
-
-    def current(self) -> tuple[float, np.ndarray]:
-        return self.t, self.y.copy()
-
-    def _hinit(self) -> float:
-        y, f0, rtol, atol = self.y, self.k[0], self.rtol, self.atol
-        sk = atol + rtol * np.abs(y)
-        dnf = float(np.sum((f0 / sk) ** 2))
-        dny = float(np.sum((y / sk) ** 2))
-        h = 1.0e-6 if (dnf <= 1e-10 or dny <= 1e-10) else math.sqrt(dny / dnf) * 0.01
-        h = min(h, self.hmax)
-        f1 = self.f(y + h * f0)
-        self.stats.nfev += 1
-        with np.errstate(all="ignore"):
-            der2 = math.sqrt(float(np.sum(((f1 - f0) / sk) ** 2))) / h
-        der12 = max(abs(der2), math.sqrt(dnf)) if math.isfinite(der2) else math.sqrt(dnf)
-        h1 = max(1.0e-6, abs(h) * 1.0e-3) if not der12 > 1e-15 else (0.01 / der12) ** (1 / 8)
-        return min(100 * abs(h), h1, self.hmax)
-
-    def _dense(self, te: float) -> np.ndarray:
-        s = (te - self.t_old) / self.h_old
-        s1 = 1.0 - s
-        r = self.rc
-        return r[0] + s * (r[1] + s1 * (r[2] + s * (r[3] + s1 * (r[4] + s * (
-            r[5] + s1 * (r[6] + s * r[7]))))))
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        st = self.stats
-        t_eval = np.asarray(t_eval, dtype=np.float64)
-        status = self._advance(t_eval, yout, step_limit, st)
-        st.t = self.t
-        st.status = status
-        return status
-
-    def _advance(self, t_eval, yout, step_limit, st) -> int:
-        f, k, n = self.f, self.k, self.dim
-        if (not _check_times(t_eval, self.t_old if self.dense else self.t)
-                or (t_eval.size and t_eval[-1] > self.t_end)):
-            return BAD_INPUT
-        if not self.started:
-            k[0] = f(self.y)
-            st.nfev += 1
-            if not (np.all(np.isfinite(self.y)) and np.all(np.isfinite(k[0]))):
-                return NONFINITE
-            if _below(self.y, self.min_sep, self.sep_index):
-                return COLLISION
-            self.h = min(self.h0, self.hmax) if self.h0 > 0 else self._hinit()
-            self.started = True
-        i = 0
-        with np.errstate(all="ignore"):
-            while i < t_eval.size:
-                te = float(t_eval[i])
-                while te > self.t:
-                    if step_limit and st.nsteps >= step_limit:
-                        return MAX_STEPS
-                    h, t, y = self.h, self.t, self.y
-                    if 0.1 * abs(h) <= abs(t) * _EPS or not h > 0:
-                        return NONFINITE if self.nonfin else STEP_TOO_SMALL
-                    last = False
-                    if t + 1.01 * h >= self.t_end:
-                        h = self.t_end - t
-                        last = True
-                    st.nsteps += 1
-                    for s in range(1, 12):
-                        k[s] = f(y + h * (_A[s, :s] @ k[:s]))
-                    st.nfev += 11
-                    kb = _B @ k[:12]
-                    ynew = y + h * kb
-                    sk = self.atol + self.rtol * np.maximum(np.abs(y), np.abs(ynew))
-                    e3 = kb - _BHH[0] * k[0] - _BHH[1] * k[8] - _BHH[2] * k[11]
-                    e5 = _ER @ k[:12]
-                    err2 = float(np.sum((e3 / sk) ** 2))
-                    err = float(np.sum((e5 / sk) ** 2))
-                    deno = err + 0.01 * err2
-                    if deno <= 0.0:
-                        deno = 1.0
-                    err = abs(h) * err * math.sqrt(1.0 / (n * deno))
-                    if not math.isfinite(err):
-                        self.nonfin = self.reject = True
-                        st.nreject += 1
-                        self.h = 0.1 * h
-                        continue
-                    fac11 = err ** 0.125
-                    fac = max(1.0 / _FAC2, min(1.0 / _FAC1, fac11 / _SAFE))
-                    hnew = h / fac
-                    if err <= 1.0:
-                        t_new = self.t_end if last else t + h
-                        st.naccept += 1
-                        kn = f(ynew)
-                        st.nfev += 1
-                        if not (np.all(np.isfinite(ynew)) and np.all(np.isfinite(kn))):
-                            self.h = h
-                            return NONFINITE
-                        k[12] = kn
-                        want_dense = te <= t_new
-                        if want_dense:
-                            rc = self.rc
-                            ydiff = ynew - y
-                            bspl = h * k[0] - ydiff
-                            rc[0] = y
-                            rc[1] = ydiff
-                            rc[2] = bspl
-                            rc[3] = ydiff - h * kn - bspl
-                            rc[4:8] = _DD[:, :12] @ k[:12]
-                            for s in range(13, 16):
-                                k[s] = f(y + h * (_A[s, :s] @ k[:s]))
-                            st.nfev += 3
-                            rc[4:8] = h * (rc[4:8] + _DD[:, 12:] @ k[12:])
-                        self.t_old, self.h_old, self.t = t, h, t_new
-                        self.y = ynew
-                        k[0] = kn
-                        self.dense = want_dense
-                        hnew = min(hnew, self.hmax)
-                        if self.reject:
-                            hnew = min(abs(hnew), abs(h))
-                        self.reject = self.nonfin = False
-                        self.h = hnew
-                        if _below(self.y, self.min_sep, self.sep_index):
-                            if self.dense:
-                                while i < t_eval.size and t_eval[i] <= self.t:
-                                    row = (self.y.copy() if t_eval[i] == self.t
-                                           else self._dense(float(t_eval[i])))
-                                    if _below(row, self.min_sep, self.sep_index):
-                                        break
-                                    yout[i] = row
-                                    st.nout += 1
-                                    i += 1
-                            return COLLISION
-                    else:
-                        self.h = h / min(1.0 / _FAC1, fac11 / _SAFE)
-                        self.reject = True
-                        st.nreject += 1
-                if te == self.t:
-                    yout[i] = self.y
-                elif self.dense and te >= self.t_old:
-                    yout[i] = self._dense(te)
-                else:
-                    return BAD_INPUT
-                st.nout += 1
-                i += 1
-        return SUCCESS
-
-
-class PyRK4:
-    """NumPy port of the C RK4 (``f(y) -> ydot``)."""
-
-    def __init__(self, f, y0, t0: float, *, h: float, min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
-        self.f = f
-        self.y = np.array(y0, dtype=np.float64)
-        self.dim = self.y.size
-        self.t = float(t0)
-        self.hstep = h
-        self.min_sep, self.sep_index = min_sep or 0.0, sep_index
-        self.stats = StepStats(t=self.t)
-
-    def current(self) -> tuple[float, np.ndarray]:
-        return self.t, self.y.copy()
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        st = self.stats
-        status = self._advance(np.asarray(t_eval, dtype=np.float64), yout, step_limit, st)
-        st.t = self.t
-        st.status = status
-        return status
-
-    def _advance(self, t_eval, yout, step_limit, st) -> int:
-        f = self.f
-        if not (self.hstep > 0 and math.isfinite(self.hstep)) or not _check_times(t_eval, self.t):
-            return BAD_INPUT
-        if _below(self.y, self.min_sep, self.sep_index):
-            return COLLISION
-        with np.errstate(all="ignore"):
-            for i, te in enumerate(t_eval):
-                te = float(te)
-                ts = self.t
-                if te > ts:
-                    ks = _n_substeps(te - ts, self.hstep)
-                    dt = (te - ts) / ks
-                    for q in range(1, ks + 1):
-                        if step_limit and st.nsteps >= step_limit:
-                            return MAX_STEPS
-                        y = self.y
-                        k1 = f(y)
-                        k2 = f(y + 0.5 * dt * k1)
-                        k3 = f(y + 0.5 * dt * k2)
-                        k4 = f(y + dt * k3)
-                        yn = y + dt / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
-                        st.nfev += 4
-                        st.nsteps += 1
-                        st.naccept += 1
-                        if not np.all(np.isfinite(yn)):
-                            return NONFINITE
-                        self.y = yn
-                        self.t = te if q == ks else ts + q * dt
-                        if _below(self.y, self.min_sep, self.sep_index):
-                            return COLLISION
-                yout[i] = self.y
-                st.nout += 1
-        return SUCCESS
-
-
-def sym3_eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Port of f2bp_sym3_eigen: cyclic Jacobi, A = Q diag(d) Q^T, det Q = +1."""
-    a = np.array(A, dtype=np.float64).reshape(3, 3).copy()
-    a = 0.5 * (a + a.T)
-    v = np.eye(3)
-    for _ in range(60):
-        if a[0, 1] == 0.0 and a[0, 2] == 0.0 and a[1, 2] == 0.0:
-            break
-        for pp, qq in ((0, 1), (0, 2), (1, 2)):
-            apq, app, aqq = a[pp, qq], a[pp, pp], a[qq, qq]
-            if apq == 0.0:
-                continue
-            if abs(apq) <= 1e-18 * (abs(app) + abs(aqq)):
-                a[pp, qq] = a[qq, pp] = 0.0
-                continue
-            theta = (aqq - app) / (2.0 * apq)
-            if abs(theta) > 1e150:
-                tt = 0.5 / theta
-            else:
-                tt = (1.0 if theta >= 0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1))
-            c = 1.0 / math.sqrt(tt * tt + 1.0)
-            s = tt * c
-            J = np.eye(3)
-            J[pp, pp] = J[qq, qq] = c
-            J[pp, qq] = s
-            J[qq, pp] = -s
-            a = J.T @ a @ J
-            a[pp, qq] = a[qq, pp] = 0.0
-            v = v @ J
-    if np.linalg.det(v) < 0:
-        v[:, 2] = -v[:, 2]
-    return np.diag(a).copy(), v
-
-
-def _reorth(B: np.ndarray) -> np.ndarray:
-    """One Newton-Schulz step B (3 I - B^T B) / 2 (a round-off-size correction)."""
-    return B + 0.5 * (B @ (np.eye(3) - B.T @ B))
-
-
-class PySplitting:
-    """NumPy port of the C splitting (``potential(z) -> 19 values``); rows z (21) + R1 (9)."""
-
-    dim = 30
-
-    def __init__(self, potential, p, z0, t0: float, *, h: float, order: int = 2,
-                 R1_0=None, min_sep: float = 0.0) -> None:
-        p = np.asarray(p, dtype=np.float64)
-        z0 = np.asarray(z0, dtype=np.float64)
-        self.pot = potential
-        self.t = float(t0)
-        self.hstep, self.order, self.min_sep = h, order, min_sep or 0.0
-        self.D1, self.Q1 = sym3_eigen(p[3:12])
-        self.D2, self.Q2 = sym3_eigen(p[12:21])
-        if not (np.all(self.D1 > 0) and np.all(self.D2 > 0) and p[1] > 0 and p[2] > 0):
-            raise F2BPInputError("splitting: masses and principal moments must be positive")
-        self.m = p[1] * p[2] / (p[1] + p[2])
-        R1 = np.eye(3) if R1_0 is None else np.asarray(R1_0, dtype=np.float64).reshape(3, 3)
-        R = z0[:9].reshape(3, 3)
-        G, P = z0[15:18], z0[18:21]
-        R2 = R1 @ R
-        self.r = R1 @ G
-        self.pl = R1 @ P
-        self.L1 = R1 @ (z0[9:12] - np.cross(G, P))
-        self.L2 = R2 @ z0[12:15]
-        self.B1 = R1 @ self.Q1
-        self.B2 = R2 @ self.Q2
-        self.F = None
-        self.stats = StepStats(t=self.t)
-
-    def _z(self) -> tuple[np.ndarray, np.ndarray]:
-        R1 = self.B1 @ self.Q1.T
-        R2 = self.B2 @ self.Q2.T
-        G = R1.T @ self.r
-        P = R1.T @ self.pl
-        z = np.concatenate([(R1.T @ R2).ravel(), R1.T @ self.L1 + np.cross(G, P),
-                            R2.T @ self.L2, G, P])
-        return z, R1
-
-    def current(self) -> tuple[float, np.ndarray]:
-        z, R1 = self._z()
-        return self.t, np.concatenate([z, R1.ravel()])
-
-    def _force(self) -> None:
-        z, R1 = self._z()
-        R2 = R1 @ z[:9].reshape(3, 3)
-        pot = self.pot(z)
-        self.stats.nfev += 1
-        dvdg = pot[1:4]
-        self.F = (-(R1 @ dvdg), R1 @ (pot[13:16] + np.cross(z[15:18], dvdg)), R2 @ pot[16:19])
-
-    def _kick(self, tau: float) -> None:
-        fp, f1, f2 = self.F
-        self.pl = self.pl + tau * fp
-        self.L1 = self.L1 + tau * f1
-        self.L2 = self.L2 + tau * f2
-
-    @staticmethod
-    def _rotor(B: np.ndarray, L: np.ndarray, D: np.ndarray, tau: float) -> np.ndarray:
-        B = B.copy()
-        for kax, frac in ((0, 0.5), (1, 0.5), (2, 1.0), (1, 0.5), (0, 0.5)):
-            a, b = (kax + 1) % 3, (kax + 2) % 3
-            lam = B[0, kax] * L[0] + B[1, kax] * L[1] + B[2, kax] * L[2]
-            theta = frac * tau * lam / D[kax]
-            c, s = math.cos(theta), math.sin(theta)
-            ba, bb = B[:, a].copy(), B[:, b].copy()
-            B[:, a] = c * ba + s * bb
-            B[:, b] = -s * ba + c * bb
-        return B
-
-    def _s2(self, tau: float) -> None:
-        if self.F is None:
-            self._force()
-        self._kick(0.5 * tau)
-        self.B1 = self._rotor(self.B1, self.L1, self.D1, tau)
-        self.B2 = self._rotor(self.B2, self.L2, self.D2, tau)
-        self.r = self.r + (tau / self.m) * self.pl
-        self._force()
-        self._kick(0.5 * tau)
-
-    def _state(self):
-        return (self.B1, self.B2, self.L1, self.L2, self.r, self.pl, self.F)
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        st = self.stats
-        status = self._advance(np.asarray(t_eval, dtype=np.float64), yout, step_limit, st)
-        st.t = self.t
-        st.status = status
-        return status
-
-    def _advance(self, t_eval, yout, step_limit, st) -> int:
-        h = self.hstep
-        if (not (h > 0 and math.isfinite(h)) or self.order not in (2, 4)
-                or not _check_times(t_eval, self.t)):
-            return BAD_INPUT
-        if self.min_sep > 0 and np.linalg.norm(self.r) < self.min_sep:
-            return COLLISION
-        w1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
-        w0 = 1.0 - 2.0 * w1
-        with np.errstate(all="ignore"):
-            for i, te in enumerate(t_eval):
-                te = float(te)
-                ts = self.t
-                if te > ts:
-                    ks = _n_substeps(te - ts, h)
-                    dt = (te - ts) / ks
-                    for q in range(1, ks + 1):
-                        if step_limit and st.nsteps >= step_limit:
-                            return MAX_STEPS
-                        backup = self._state()
-                        if self.order == 2:
-                            self._s2(dt)
-                        else:
-                            self._s2(w1 * dt)
-                            self._s2(w0 * dt)
-                            self._s2(w1 * dt)
-                        self.B1 = _reorth(self.B1)
-                        self.B2 = _reorth(self.B2)
-                        st.nsteps += 1
-                        st.naccept += 1
-                        vals = [self.B1, self.B2, self.L1, self.L2, self.r, self.pl, *self.F]
-                        if not all(np.all(np.isfinite(v)) for v in vals):
-                            (self.B1, self.B2, self.L1, self.L2, self.r, self.pl, _) = backup
-                            self.F = None
-                            return NONFINITE
-                        self.t = te if q == ks else ts + q * dt
-                        if self.min_sep > 0 and np.linalg.norm(self.r) < self.min_sep:
-                            return COLLISION
-                z, R1 = self._z()
-                yout[i, :21] = z
-                yout[i, 21:] = R1.ravel()
-                st.nout += 1
-        return SUCCESS
+        if hasattr(pysteppers, name):
+            value = getattr(pysteppers, name)
+            globals()[name] = value
+            return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

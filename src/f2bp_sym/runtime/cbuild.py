@@ -8,23 +8,31 @@ keyed by a SHA-256 of the sources, the headers in the include directories, the f
 compiler's version text, so a change to any of them triggers a rebuild.  The shared object is
 written to a temporary file and moved into place with :func:`os.replace`, so concurrent
 processes never load a half-written library.
+
+Fast path (no compiler process, no OpenSSL): next to each library a small ``*.key`` file maps a
+BLAKE2 fingerprint of everything that enters the key (sources, headers, flags, platform, the
+compiler command and the identity of the compiler executable: its resolved path, inode, size,
+mtime and ctime) to the library's file name.  When the fingerprint's file names a library that
+is on disk, that library is used without running ``cc --version``; any change to the sources,
+flags or the compiler binary changes the fingerprint and takes the full path again.  Compilers
+whose executable does not determine their version text (scripts, ``ccache``-style wrappers)
+always take the full path.
 """
 
 from __future__ import annotations
 
+import _thread
 import ctypes
 import functools
-import hashlib
-import logging
 import os
-import shlex
-import shutil
-import subprocess
 import sys
-import tempfile
-import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+
+try:  # the builtin BLAKE2 (hashlib would load OpenSSL: milliseconds at start-up)
+    from _blake2 import blake2b as _fast_hash
+except ImportError:  # pragma: no cover - every CPython build has _blake2
+    from hashlib import blake2b as _fast_hash
 
 __all__ = [
     "DEFAULT_FLAGS",
@@ -42,6 +50,11 @@ LIBS: tuple[str, ...] = ("-lm",)
 Source = Path | str | tuple[str, str]
 """A source file path, or ``(file name, C text)`` for a source held in memory."""
 
+#: version of the ``*.key`` fingerprint layout (bump when the fingerprint's content changes)
+_STAMP_VERSION = "1"
+#: executables that run another compiler: their own file says nothing about its version
+_WRAPPERS = frozenset({"ccache", "sccache", "distcc", "icecc", "buildcache"})
+
 
 class CompilerNotFoundError(RuntimeError):
     """No usable C compiler: callers fall back to the NumPy backend."""
@@ -51,22 +64,49 @@ class CompilerError(RuntimeError):
     """The C compiler failed; the message holds the command line and the full compiler output."""
 
 
+def _which(cmd: str) -> str | None:
+    """Path of the executable ``cmd`` (as :func:`shutil.which`, POSIX rules, no import cost)."""
+    def ok(path: str) -> bool:
+        return os.path.isfile(path) and os.access(path, os.X_OK)
+
+    if os.path.dirname(cmd):
+        return cmd if ok(cmd) else None
+    search = os.environ.get("PATH")
+    if search is None:
+        search = os.defpath
+    for folder in search.split(os.pathsep) if search else ():
+        path = os.path.join(folder or os.curdir, cmd)
+        if ok(path):
+            return path
+    return None
+
+
+def _split(text: str) -> list[str]:
+    if not any(c in text for c in "\"'\\"):
+        return text.split()
+    import shlex  # noqa: PLC0415 - only for quoted values
+
+    return shlex.split(text)
+
+
 def find_compiler() -> list[str]:
     """The compiler command as an argument list: ``$CC`` (may hold arguments) or cc/gcc/clang."""
     env = os.environ.get("CC", "").strip()
     if env:
-        argv = shlex.split(env)
-        if shutil.which(argv[0]) is None:
+        argv = _split(env)
+        if _which(argv[0]) is None:
             raise CompilerNotFoundError(f"C compiler CC={env!r} not found on the PATH")
         return argv
     for name in ("cc", "gcc", "clang"):
-        if shutil.which(name) is not None:
+        if _which(name) is not None:
             return [name]
     raise CompilerNotFoundError("no C compiler found (set CC, or install cc/gcc/clang)")
 
 
 @functools.lru_cache(maxsize=8)
 def _compiler_version(argv: tuple[str, ...]) -> str:
+    import subprocess  # noqa: PLC0415 - not needed when the library is cached
+
     try:
         res = subprocess.run(
             [*argv, "--version"], capture_output=True, text=True, check=False, timeout=60
@@ -74,6 +114,25 @@ def _compiler_version(argv: tuple[str, ...]) -> str:
     except OSError as exc:  # pragma: no cover - which() found it, but it does not run
         raise CompilerNotFoundError(f"C compiler {argv[0]!r} cannot be run: {exc}") from exc
     return res.stdout + res.stderr
+
+
+def _compiler_identity(argv: Sequence[str]) -> str | None:
+    """The compiler executable's resolved path and file identity, or None if that does not
+    determine its version text (a script or a wrapper such as ccache)."""
+    exe = _which(argv[0])
+    if exe is None:
+        return None
+    real = os.path.realpath(exe)
+    if os.path.basename(real) in _WRAPPERS or os.path.basename(argv[0]) in _WRAPPERS:
+        return None
+    try:
+        st = os.stat(real)
+        with open(real, "rb") as fh:
+            if fh.read(2) == b"#!":
+                return None
+    except OSError:
+        return None
+    return f"{real}\0{st.st_dev}\0{st.st_ino}\0{st.st_size}\0{st.st_mtime_ns}\0{st.st_ctime_ns}"
 
 
 def cache_dir() -> Path:
@@ -90,7 +149,7 @@ def cache_dir() -> Path:
 
 
 def _extra_flags_from_env() -> list[str]:
-    return shlex.split(os.environ.get("F2BP_SYM_CFLAGS", ""))
+    return _split(os.environ.get("F2BP_SYM_CFLAGS", ""))
 
 
 def _read_source(src: Source) -> tuple[str, bytes, Path | None]:
@@ -99,6 +158,70 @@ def _read_source(src: Source) -> tuple[str, bytes, Path | None]:
         return name, text.encode(), None
     path = Path(src)
     return path.name, path.read_bytes(), path
+
+
+def _include_headers(incs: Sequence[Path]) -> list[tuple[str, bytes]]:
+    return [(hdr.name, hdr.read_bytes()) for d in incs for hdr in sorted(d.glob("*.h"))]
+
+
+def _fingerprint(cc_id: str, cc: Sequence[str], all_flags: Sequence[str],
+                 read: Sequence[tuple[str, bytes, Path | None]],
+                 inc_headers: Sequence[tuple[str, bytes]]) -> str:
+    """BLAKE2 of every input of the cache key, with the compiler's file identity standing in
+    for its version text."""
+    h = _fast_hash(digest_size=16)
+    for part in (_STAMP_VERSION, sys.platform, "\0".join(cc), cc_id, "\0".join(all_flags),
+                 "\0".join(LIBS)):
+        h.update(part.encode() + b"\1")
+    for fname, data, path in read:
+        h.update(f"{fname}\0{path or ''}\0{len(data)}\1".encode())
+        h.update(data)
+    h.update(b"\2")
+    for fname, data in inc_headers:
+        h.update(f"{fname}\0{len(data)}\1".encode())
+        h.update(data)
+    return h.hexdigest()
+
+
+def _full_key(cc: Sequence[str], version: str, all_flags: Sequence[str],
+              read: Sequence[tuple[str, bytes, Path | None]],
+              inc_headers: Sequence[tuple[str, bytes]]) -> str:
+    import hashlib  # noqa: PLC0415 - not needed when the library is cached
+
+    h = hashlib.sha256()
+    for part in (sys.platform, " ".join(cc), version, " ".join(all_flags), " ".join(LIBS)):
+        h.update(part.encode())
+        h.update(b"\0")
+    for fname, data, _ in read:
+        h.update(fname.encode() + b"\0")
+        h.update(hashlib.sha256(data).digest())
+    for fname, data in inc_headers:
+        h.update(fname.encode() + b"\0")
+        h.update(hashlib.sha256(data).digest())
+    return h.hexdigest()[:20]
+
+
+def _stamp_lookup(stamp: Path, name: str) -> Path | None:
+    try:
+        target = stamp.read_text().strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if not (target.startswith(f"{name}-") and target.endswith(".so") and "/" not in target):
+        return None
+    out = stamp.parent / target
+    return out if out.is_file() else None
+
+
+def _stamp_write(stamp: Path, out: Path) -> None:
+    tmp = stamp.parent / f".key-{stamp.stem}-{os.getpid()}-{_thread.get_ident()}.tmp"
+    try:
+        tmp.write_text(out.name + "\n")
+        os.replace(tmp, stamp)
+    except OSError:  # a read-only cache still works, only without the fast path
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
 
 
 def build_shared_library(
@@ -118,29 +241,36 @@ def build_shared_library(
     (with the compiler's full output) when compilation fails.
     """
     cc = find_compiler()
-    version = _compiler_version(tuple(cc))
     all_flags = [*flags, *extra_flags, *_extra_flags_from_env()]
     incs = [Path(d) for d in include_dirs]
     read = [_read_source(s) for s in sources]
     read_h = [_read_source(s) for s in headers]
-
-    h = hashlib.sha256()
-    for part in (sys.platform, " ".join(cc), version, " ".join(all_flags), " ".join(LIBS)):
-        h.update(part.encode())
-        h.update(b"\0")
-    for fname, data, _ in (*read, *read_h):
-        h.update(fname.encode() + b"\0")
-        h.update(hashlib.sha256(data).digest())
-    for d in incs:
-        for hdr in sorted(d.glob("*.h")):
-            h.update(hdr.name.encode() + b"\0")
-            h.update(hashlib.sha256(hdr.read_bytes()).digest())
-    key = h.hexdigest()[:20]
-
+    inc_headers = _include_headers(incs)
     cdir = cache_dir()
+
+    cc_id = _compiler_identity(cc)
+    stamp = None
+    if cc_id is not None:
+        fp = _fingerprint(cc_id, cc, all_flags, [*read, *read_h], inc_headers)
+        stamp = cdir / f"{name}-{fp[:24]}.key"
+        out = _stamp_lookup(stamp, name)
+        if out is not None:
+            return out
+
+    version = _compiler_version(tuple(cc))
+    key = _full_key(cc, version, all_flags, [*read, *read_h], inc_headers)
     out = cdir / f"{name}-{key}.so"
-    if out.is_file():
-        return out
+    if not out.is_file():
+        _compile(name, cc, all_flags, incs, read, read_h, cdir, out)
+    if stamp is not None and _compiler_identity(cc) == cc_id:  # unchanged meanwhile
+        _stamp_write(stamp, out)
+    return out
+
+
+def _compile(name, cc, all_flags, incs, read, read_h, cdir: Path, out: Path) -> None:
+    import shlex  # noqa: PLC0415 - only needed to compile
+    import subprocess  # noqa: PLC0415
+    import tempfile  # noqa: PLC0415
 
     _notice(f"f2bp_sym: compiling {name} with {cc[0]} (once; cached in {cdir})")
     with tempfile.TemporaryDirectory(prefix=f".{name}-", dir=cdir) as tmp:
@@ -176,10 +306,6 @@ def build_shared_library(
                 f"$ {shlex.join(cmd)}\n{res.stdout}{res.stderr}"
             )
         os.replace(target, out)
-    return out
-
-
-_LOG = logging.getLogger("f2bp_sym")
 
 
 def _notice(text: str) -> None:
@@ -189,11 +315,13 @@ def _notice(text: str) -> None:
         stream.write(text + "\n")
         stream.flush()
     else:
-        _LOG.info(text)
+        import logging  # noqa: PLC0415 - only when compiling
+
+        logging.getLogger("f2bp_sym").info(text)
 
 
 _LOADED: dict[str, ctypes.CDLL] = {}
-_LOCK = threading.Lock()
+_LOCK = _thread.allocate_lock()
 
 
 def load_library(path: Path | str) -> ctypes.CDLL:
