@@ -100,11 +100,19 @@ class GeneratedCodeMissing(ImportError):
 # --------------------------------------------------------------------------------------------
 
 
+_ORDER_OF_LENGTH: dict[int, int | None] = {}
+
+
 def _order_from_length(size: int) -> int | None:
-    order = 2
-    while nparams(order) < size:
-        order += 1
-    return order if nparams(order) == size else None
+    order = _ORDER_OF_LENGTH.get(size, 0)
+    if order == 0:
+        order = 2
+        while nparams(order) < size:
+            order += 1
+        order = order if nparams(order) == size else None
+        if len(_ORDER_OF_LENGTH) < 64:
+            _ORDER_OF_LENGTH[size] = order
+    return order
 
 
 def resolve_params(p: Any) -> tuple[int, np.ndarray]:
@@ -123,7 +131,7 @@ def resolve_params(p: Any) -> tuple[int, np.ndarray]:
             f"p has length {vec.size}, which is NPARAMS(N) for no order N "
             f"(NPARAMS(2) = {nparams(2)}, NPARAMS(3) = {nparams(3)}, ...)"
         )
-    if not np.all(np.isfinite(vec)):
+    if not np.isfinite(vec).all():
         raise F2BPInputError("p has non-finite entries")
     return order, vec
 
