@@ -7,6 +7,16 @@ Methods (:data:`METHODS`):
     7th-order dense output: outputs are interpolated at ``t_eval`` (steps are never shortened to
     hit output times, only the very last step ends exactly at ``t_eval[-1]``), so the trajectory
     does not depend on how many outputs are requested.
+``"gbs"``
+    Gragg-Bulirsch-Stoer extrapolation (Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.9):
+    Gragg's midpoint rule with 2, 4, 6, 8, 12, 16, 24, ... substeps (Bulirsch's sequence),
+    Aitken-Neville extrapolation in h^2 up to order 20, adaptive order and step size from
+    ``rtol``/``atol``, y and t carried with their rounding errors; dense output at ``t_eval``
+    (degree <= 7 interpolant from the midpoint values of the tableau rows; it never changes the
+    steps, and between step ends it is less accurate than the steps when they are long: its
+    error falls like H^8).  ``backend="c"`` only.  Few,
+    long, high-order steps: the method for tight tolerances; its tolerance is per step, so
+    long runs may need rtol below 1e-16 (meaningful: the arithmetic is compensated).
 ``"rk4"``
     Classical fixed-step Runge-Kutta.  Output rule (also for ``"splitting"``): from one output
     time to the next the integrator takes ``k = ceil((t_{i+1} - t_i) / h - 1e-9)`` equal steps, so
@@ -42,7 +52,7 @@ from .errors import F2BPInputError
 
 __all__ = ["METHODS", "ORTHOGONALITY_TOL", "STATUSES", "Solution", "simulate"]
 
-METHODS = ("dop853", "rk4", "splitting")
+METHODS = ("dop853", "gbs", "rk4", "splitting")
 #: tolerance on max |R^T R - I| (and |det R - 1|) accepted for the initial attitude(s)
 ORTHOGONALITY_TOL = 1e-10
 #: possible values of :attr:`Solution.status`
@@ -261,6 +271,84 @@ class _CRK4(B._CStepper):
         return t.value, y
 
 
+#: step-number sequences of the C gbs (F2BP_GBS_SEQ_* in f2bp_integrators.h)
+_GBS_SEQUENCES = {"harmonic": 0, "bulirsch": 1, "romberg": 2}
+_gbs_sequence_name = ["bulirsch"]
+
+
+@contextlib.contextmanager
+def _gbs_sequence(name: str) -> Iterator[None]:
+    """Within the block, :func:`simulate` runs gbs with the step-number sequence ``name``
+    (``"bulirsch"``: 2, 4, 6, 8, 12, 16, 24, ..., the default; ``"harmonic"``: 2, 4, 6, 8, ...;
+    ``"romberg"``: 2, 4, 8, 16, ...).  For tests and benchmarks."""
+    if name not in _GBS_SEQUENCES:
+        raise ValueError(f"sequence must be one of {tuple(_GBS_SEQUENCES)}, got {name!r}")
+    old = _gbs_sequence_name[0]
+    _gbs_sequence_name[0] = name
+    try:
+        yield
+    finally:
+        _gbs_sequence_name[0] = old
+
+
+class _CGBS(B._CStepper):
+    """GBS extrapolation in C (f2bp_gbs_run); the whole integrator state (t, y, f(y), next step
+    and order, dense output of the last step) is kept in a work array between chunks."""
+
+    def __init__(self, lib, fn: int, p, y0, t0: float, *, rtol: float, atol, t_end: float,
+                 h0: float = 0.0, hmax: float = 0.0, min_sep: float = 0.0,
+                 sep_index: int = -1, sequence: str | None = None) -> None:
+        super().__init__(lib, p)
+        _declare_gbs(self._lib)
+        y0 = np.ascontiguousarray(y0, dtype=np.float64)
+        self.dim = y0.size
+        self._fnp = fn
+        self._work = np.zeros(self._lib.f2bp_gbs_work_size(self.dim))
+        self._lib.f2bp_gbs_init(B._ptr(self._work), self.dim, float(t0), B._ptr(y0))
+        seq = _GBS_SEQUENCES[sequence or _gbs_sequence_name[0]]
+        if self._lib.f2bp_gbs_set_sequence(B._ptr(self._work), seq) != B.SUCCESS:
+            raise RuntimeError("internal error: f2bp_gbs_set_sequence failed")
+        self._stats.t = float(t0)
+        self._atol_vec = None
+        if np.ndim(atol) > 0:
+            self._atol_vec = np.ascontiguousarray(atol, dtype=np.float64).reshape(-1)
+            if self._atol_vec.size != self.dim:
+                raise ValueError(f"atol must be a scalar or have length {self.dim}")
+            atol = 0.0
+        self._opt = B._options(rtol=rtol, atol=float(atol), h=h0, hmax=hmax, t_end=t_end,
+                               min_sep=min_sep, sep_index=sep_index)
+        if self._atol_vec is not None:
+            self._opt.atol_vec = B._ptr(self._atol_vec)
+
+    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
+        t_eval = self._prep(t_eval, yout, step_limit)
+        return self._lib.f2bp_gbs_run(
+            B._ptr(self._work), self._fnp, B._ptr(self._p), self.dim, B._ptr(t_eval),
+            t_eval.size, B._wptr(yout), ctypes.byref(self._opt), ctypes.byref(self._stats))
+
+    def current(self) -> tuple[float, np.ndarray]:
+        t = ctypes.c_double()
+        y = np.empty(self.dim)
+        self._lib.f2bp_gbs_current(B._ptr(self._work), self.dim, ctypes.addressof(t), B._ptr(y))
+        return t.value, y
+
+
+def _declare_gbs(lib: ctypes.CDLL) -> None:
+    vp, lg = ctypes.c_void_p, ctypes.c_long
+    opt_p, st_p = ctypes.POINTER(B._COptions), ctypes.POINTER(B._CStats)
+    sigs = {
+        "f2bp_gbs_work_size": (lg, [lg]),
+        "f2bp_gbs_init": (ctypes.c_int, [vp, lg, ctypes.c_double, vp]),
+        "f2bp_gbs_run": (ctypes.c_int, [vp, vp, vp, lg, vp, lg, vp, opt_p, st_p]),
+        "f2bp_gbs_current": (None, [vp, lg, vp, vp]),
+        "f2bp_gbs_set_sequence": (ctypes.c_int, [vp, ctypes.c_int]),
+    }
+    for name, (res, args) in sigs.items():
+        fn = getattr(lib, name)
+        fn.restype = res
+        fn.argtypes = args
+
+
 def _declare_rk4_work(lib: ctypes.CDLL) -> None:
     vp, lg = ctypes.c_void_p, ctypes.c_long
     opt_p, st_p = ctypes.POINTER(B._COptions), ctypes.POINTER(B._CStats)
@@ -310,12 +398,13 @@ def simulate(
     """Integrate the F2BP from ``z0`` at ``t0`` (default ``t_eval[0]``) and return the outputs.
 
     ``p``: a :class:`~f2bp_sym.runtime.params.Params` (or its parameter vector).  ``rtol``,
-    ``atol``: tolerances of dop853; ``atol`` may be one value per component of z (21), which
-    matters in physical units: a scalar atol far below the round-off level of some components
-    (e.g. 1e-12 on angular momenta of 1e13 kg m^2/s, whose analytically-zero torques carry
-    round-off noise) forces tiny steps.  ``h``: the step of rk4 and splitting (required), the
-    initial step of dop853 (optional).  ``reconstruct``: also integrate the attitude R1 of body 1
-    (dR1/dt = R1 hat(Omega1), augmented 30-dim system for dop853/rk4; internal for splitting).
+    ``atol``: tolerances of dop853 and gbs; ``atol`` may be one value per component of z (21),
+    which matters in physical units: a scalar atol far below the round-off level of some
+    components (e.g. 1e-12 on angular momenta of 1e13 kg m^2/s, whose analytically-zero torques
+    carry round-off noise) forces tiny steps.  ``h``: the step of rk4 and splitting (required),
+    the initial step of dop853 and gbs (optional).  ``reconstruct``: also integrate the attitude
+    R1 of body 1 (dR1/dt = R1 hat(Omega1), augmented 30-dim system for dop853/gbs/rk4; internal
+    for splitting).
     ``min_separation``: stop (``status="collision"``) after the first step that ends with
     ``|Gamma|`` below it.  ``progress``: True prints a progress line on stderr; a callable is
     called as ``progress(t, fraction)`` between chunks (raising KeyboardInterrupt there stops the
@@ -329,7 +418,9 @@ def simulate(
     order, pvec = B.resolve_params(p)
     z0 = _check_z0(z0)
     t_eval, t0 = _check_times(t_eval, t0)
-    if method == "dop853":
+    if method == "gbs" and backend != "c":
+        raise F2BPInputError(f"method 'gbs' needs backend='c', got backend={backend!r}")
+    if method in ("dop853", "gbs"):
         rtol = _positive("rtol", rtol)
         atol = _check_atol(atol, reconstruct)
         h = _positive("h", h, allow_none=True)
@@ -392,6 +483,11 @@ def simulate(
         else:
             f = be.rhs_attitude_fn(pvec) if augmented else be.rhs_fn(pvec)
             stepper = B.PyDop853(f, y0, t0, **kw)
+    elif method == "gbs":
+        fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
+        stepper = _CGBS(be.lib, fn, pvec, y0, t0, rtol=rtol, atol=atol, t_end=t_end,
+                        h0=h or 0.0, hmax=(t_end - t0) if t_end > t0 else 0.0,
+                        min_sep=min_sep, sep_index=15)
     elif method == "rk4":
         kw = dict(h=h, min_sep=min_sep, sep_index=15)
         if is_c:

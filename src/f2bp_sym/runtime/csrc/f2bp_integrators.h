@@ -90,6 +90,31 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y);
 #define F2BP_DOP853_COMPENSATED_RTOL 1e-13
 int f2bp_dop853_set_precision(double *work, int mode);
 
+/* ---- GBS: Gragg-Bulirsch-Stoer extrapolation (HNW Sec. II.9): Gragg's explicit midpoint rule
+ * with n_j substeps (sequences below; default Bulirsch 2, 4, 6, 8, 12, 16, 24, ...), Aitken-Neville extrapolation in h^2 over up to
+ * F2BP_GBS_KMAX rows (order 2 k for column k), adaptive order and step size (rtol, atol or
+ * atol_vec, h = initial step or 0, hmax, t_end as for DOP853), y and t carried with their
+ * rounding errors (TwoSum), dense output of degree <= 7 from midpoint derivatives (no extra
+ * evaluations; built only for steps that contain an output time, so outputs never change the
+ * steps).  Work: f2bp_gbs_work_size(n) doubles holding the whole integrator state between
+ * calls (results do not depend on where calls end). */
+#define F2BP_GBS_KMAX 10
+long f2bp_gbs_work_size(long n);
+int f2bp_gbs_init(double *work, long n, double t0, const double *y0);
+int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
+                 const double *t_eval, long nout, double *yout,
+                 const f2bp_options *opt, f2bp_stats *stats);
+void f2bp_gbs_current(const double *work, long n, double *t, double *y);
+/* step-number sequence, set after f2bp_gbs_init and before the first run (BAD_INPUT otherwise):
+ * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ... (default), Romberg 2, 4, 8, ...
+ * The harmonic sequence is cheapest per order, but its extrapolation weights amplify round-off
+ * (sum |weights| = 256 for 9 rows, vs 8 for Bulirsch and 2 for Romberg): below rtol ~ 1e-15 its
+ * error estimates hit that noise and the steps collapse. */
+#define F2BP_GBS_SEQ_HARMONIC 0
+#define F2BP_GBS_SEQ_BULIRSCH 1
+#define F2BP_GBS_SEQ_ROMBERG 2
+int f2bp_gbs_set_sequence(double *work, int seq);
+
 /* ---- RK4: classical fixed-step Runge-Kutta.  From the time t_a where an output interval starts
  * (t0 or the previous output time) to t_eval[i] the stepper takes
  * k = max(1, ceil((t_eval[i] - t_a) / h - 1e-9)) equal steps of (t_eval[i] - t_a) / k, so the

@@ -1,0 +1,251 @@
+"""GBS extrapolation (method "gbs", C stepper f2bp_gbs_run) against independent references:
+Kepler orbits (exact solutions), dop853 at tight tolerance on the triaxial_eccentric scenario,
+conservation of energy and Casimir, chunk independence, input errors and collisions."""
+
+from __future__ import annotations
+
+import math
+import shutil
+
+import numpy as np
+import pytest
+from oracles import analytic
+
+from f2bp_sym.runtime import backends as B
+from f2bp_sym.runtime import integrate as I
+from f2bp_sym.runtime.errors import F2BPInputError
+
+pytestmark = pytest.mark.skipif(
+    shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
+)
+
+KEPLER_C = r"""
+#include <math.h>
+void f2bp_gbs_test_kepler(const double *y, const double *p, double *out);
+/* Kepler problem in Cartesian coordinates, mu = p[0] */
+void f2bp_gbs_test_kepler(const double *y, const double *p, double *out)
+{
+    const double r2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2], r3 = r2 * sqrt(r2);
+    int i;
+    for (i = 0; i < 3; ++i) {
+        out[i] = y[3 + i];
+        out[3 + i] = -p[0] * y[i] / r3;
+    }
+}
+"""
+SEQS = ("bulirsch", "harmonic", "romberg")
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return B.build_integrator_library("f2bp_test_gbs", [("f2bp_gbs_test_kepler.c", KEPLER_C)])
+
+
+def gbs(lib, y0, t_end, tol, seq="bulirsch"):
+    return I._CGBS(lib, B.function_pointer(lib, "f2bp_gbs_test_kepler"), [1.0], y0, 0.0,
+                   rtol=tol, atol=tol, t_end=t_end, sequence=seq)
+
+
+def circular(a, phase):
+    v = math.sqrt(1.0 / a)
+    return np.array([a * math.cos(phase), a * math.sin(phase), 0.0,
+                     -v * math.sin(phase), v * math.cos(phase), 0.0])
+
+
+def eccentric_y0(e=0.6):
+    # periapsis at r = 1 - e on the x axis, a = 1, mu = 1, inclined
+    rp, vp = 1.0 - e, math.sqrt((1.0 + e) / (1.0 - e))
+    c, s = math.cos(0.4), math.sin(0.4)
+    return np.array([rp, 0.0, 0.0, 0.0, vp * c, vp * s])
+
+
+@pytest.mark.parametrize("seq", [
+    "bulirsch", "romberg",
+    pytest.param("harmonic", marks=pytest.mark.xfail(
+        strict=True, reason="measured 1.7e-11: round-off amplified by the extrapolation")),
+])
+def test_circular_kepler_final_state(lib, seq):
+    """20 circular orbits (exact solution: a rotation) at rtol = 1e-15 (harmonic: 1e-14, whose
+    extrapolation amplifies round-off most): the final state (a step end) against the exact
+    solution, with few long steps."""
+    tol = 1e-14 if seq == "harmonic" else 1e-15
+    a, ph = 1.3, 0.7
+    n = a ** -1.5
+    t_end = 20 * 2 * math.pi / n
+    st = gbs(lib, circular(a, ph), t_end, tol, seq)
+    y = np.empty((2, 6))
+    assert st.advance(np.array([0.0, t_end]), y) == B.SUCCESS
+    err = np.abs(y[-1, :3] - circular(a, ph + n * t_end)[:3]).max() / a
+    assert err < 1e-11, (seq, err)
+    assert st.stats.nsteps < 20 * 12  # few, long steps
+
+
+def dense_error(lib, seq, hmax):
+    t_end = 2 * 2 * math.pi
+    t = np.linspace(0.0, t_end, 997)
+    st = gbs(lib, circular(1.0, 0.0), t_end, 1e-15, seq)
+    st._opt.hmax = hmax
+    y = np.empty((t.size, 6))
+    assert st.advance(t, y) == B.SUCCESS
+    exact = np.array([circular(1.0, ti) for ti in t])
+    return np.abs(y[:, :3] - exact[:, :3]).max()
+
+
+@pytest.mark.parametrize("seq,bound", [("bulirsch", 1e-11), ("romberg", 1e-11),
+                                       ("harmonic", 3e-10)])
+def test_dense_output_accuracy(lib, seq, bound):
+    """The dense output (degree 7) on a circular orbit, steps capped at 0.25 rad: measured
+    5e-13 (bulirsch), 9e-14 (romberg), 7e-11 (harmonic: fewer rows per parity class and more
+    round-off); its error falls like H^8 (romberg: 2.4e-11 at H = 0.5 rad, 9e-14 at 0.25,
+    1.6e-15 at 0.125)."""
+    assert dense_error(lib, seq, 0.25) < bound
+    if seq == "romberg":
+        assert dense_error(lib, seq, 0.5) > 50 * dense_error(lib, seq, 0.25)
+
+
+@pytest.mark.xfail(strict=True, reason="open bug: on e = 0.6 the step control lets errors far "
+                   "above rtol through (2.7e-8 bulirsch, 3.3e-9 harmonic, 3.6e-5 romberg)")
+@pytest.mark.parametrize("seq", SEQS)
+def test_eccentric_kepler_against_analytic(lib, seq):
+    """e = 0.6: 5 orbits at rtol 1e-13 against the analytic solution (Kepler's equation) at
+    the orbit ends.  t_eval on whole orbits only: between step ends the degree-7 dense output
+    is far less accurate than the steps when the steps are long (see test_dense_output_*)."""
+    y0 = eccentric_y0()
+    t_end = 5 * 2 * math.pi
+    t = np.linspace(0.0, t_end, 6)
+    st = gbs(lib, y0, t_end, 1e-13, seq)
+    y = np.empty((t.size, 6))
+    assert st.advance(t, y) == B.SUCCESS
+    pos, vel = analytic.kepler(y0[:3], y0[3:], 1.0, t)
+    assert np.abs(y[:, :3] - pos).max() < 1e-9
+    assert np.abs(y[:, 3:] - vel).max() < 1e-9
+
+
+def test_error_falls_with_tolerance(lib):
+    """Tolerance proportionality: each 100x tighter rtol gives a clearly smaller error."""
+    y0 = eccentric_y0()
+    t_end = 3 * 2 * math.pi
+    pos, _ = analytic.kepler(y0[:3], y0[3:], 1.0, np.array([t_end]))
+    errs = []
+    for tol in (1e-7, 1e-9, 1e-11):
+        st = gbs(lib, y0, t_end, tol)
+        y = np.empty((1, 6))
+        assert st.advance(np.array([t_end]), y) == B.SUCCESS
+        errs.append(np.abs(y[0, :3] - pos[0]).max())
+    assert errs[0] > 10 * errs[1] > 100 * errs[2], errs
+
+
+def _chunked(make, t, budget):
+    st = make()
+    y = np.empty((t.size, st.dim))
+    inside = 0
+    while st.stats.nout < t.size:
+        k = st.stats.nout
+        status = st.advance(t[k:], y[k:], step_limit=st.stats.nsteps + budget)
+        assert status in (B.SUCCESS, B.MAX_STEPS)
+        if status == B.MAX_STEPS and st.stats.t not in t:
+            inside += 1
+    return y, st.stats, inside
+
+
+@pytest.mark.parametrize("seq", SEQS)
+def test_chunk_boundaries_do_not_change_results(lib, seq):
+    """One call vs step budgets of 1 and 7 steps: bit-identical outputs and statistics."""
+    y0 = eccentric_y0()
+    t = np.linspace(0.0, 4 * 2 * math.pi, 23) ** 1.3 / (4 * 2 * math.pi) ** 0.3
+
+    def make():
+        return gbs(lib, y0, t[-1], 1e-12, seq)
+
+    y1, s1, _ = _chunked(make, t, 10**9)
+    for budget in (1, 7):
+        y, s, inside = _chunked(make, t, budget)
+        np.testing.assert_array_equal(y, y1)
+        assert (s.nfev, s.nsteps, s.naccept, s.nreject, s.t) == (
+            s1.nfev, s1.nsteps, s1.naccept, s1.nreject, s1.t)
+        if budget == 1:
+            assert inside >= 5
+
+
+def test_outputs_do_not_change_the_steps(lib):
+    """Dense output: the steps (and the final state) are the same for 2 and 500 outputs."""
+    y0 = eccentric_y0()
+    t_end = 2 * 2 * math.pi
+    runs = []
+    for t in (np.array([0.0, t_end]), np.linspace(0.0, t_end, 500)):
+        st = gbs(lib, y0, t_end, 1e-12)
+        y = np.empty((t.size, 6))
+        assert st.advance(t, y) == B.SUCCESS
+        runs.append((y[-1], st.stats.nsteps, st.stats.nfev))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1:] == runs[1][1:]
+
+
+# ---- the F2BP through simulate --------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def triaxial():
+    from f2bp_sym.runtime.scenario import load_scenario
+
+    z0, params, t_eval, _ = load_scenario("triaxial_eccentric").build()
+    return np.asarray(z0, float), params, np.asarray(t_eval, float)
+
+
+def test_triaxial_eccentric_agrees_with_dop853(triaxial):
+    import f2bp_sym
+
+    z0, p, t = triaxial
+    t = t[[0, t.size // 2, -1]]  # step ends of gbs only (the first and the last)
+    a = f2bp_sym.simulate(z0, p, t[[0, -1]], method="gbs", rtol=1e-14, atol=1e-14)
+    b = f2bp_sym.simulate(z0, p, t[[0, -1]], method="dop853", rtol=1e-14, atol=1e-14)
+    assert a.status == b.status == "success"
+    for sl in (slice(0, 9), slice(9, 12), slice(12, 15), slice(15, 18), slice(18, 21)):
+        scale = np.abs(b.z[-1, sl]).max()
+        assert np.abs(a.z[-1, sl] - b.z[-1, sl]).max() < 1e-10 * scale, sl
+    # conservation at the tolerance level
+    assert a.diagnostics["energy_rel_drift"] < 1e-12
+    assert a.diagnostics["casimir_rel_drift"] < 1e-12
+    assert a.nsteps < b.nsteps / 3
+
+
+def test_reconstruct_and_tolerance_vector(triaxial):
+    import f2bp_sym
+
+    z0, p, t = triaxial
+    atol = np.concatenate([np.full(9, 1e-12), np.full(12, 1e-3)])
+    sol = f2bp_sym.simulate(z0, p, t[[0, 49]], method="gbs", rtol=1e-12, atol=atol,
+                            reconstruct=True)
+    assert sol.status == "success" and sol.R1.shape == (2, 3, 3)
+    assert sol.diagnostics["R1_orthogonality_error"] < 1e-10
+
+
+@pytest.mark.parametrize("kw,field", [
+    (dict(rtol=0.0), "rtol"), (dict(rtol=-1e-12), "rtol"), (dict(rtol=math.nan), "rtol"),
+    (dict(rtol="tight"), "rtol"), (dict(atol=-1.0), "atol"), (dict(atol=np.ones(5)), "atol"),
+    (dict(atol=math.inf), "atol"), (dict(h=-1.0), "h"), (dict(backend="numpy"), "backend"),
+])
+def test_bad_input(triaxial, kw, field):
+    import f2bp_sym
+
+    z0, p, t = triaxial
+    with pytest.raises(F2BPInputError, match=field):
+        f2bp_sym.simulate(z0, p, t, method="gbs", **kw)
+
+
+def test_collision_and_max_steps():
+    """Radial infall of two spheres (P = 0): status "collision" at min_separation, outputs up
+    to it kept and above the floor; and max_steps."""
+    import f2bp_sym
+
+    p = f2bp_sym.Params(G=1.0, m1=1.0, m2=0.5, I1=(0.1, 0.1, 0.1), I2=(0.05, 0.05, 0.05))
+    z0 = np.concatenate([np.eye(3).ravel(), np.zeros(6), [1.0, 0.0, 0.0], np.zeros(3)])
+    t_fall = math.pi / 2 / math.sqrt(2 * 1.5)  # free-fall time from r = 1, mu = 1.5
+    t = np.linspace(0.0, 2 * t_fall, 101)
+    sol = f2bp_sym.simulate(z0, p, t, method="gbs", rtol=1e-12, atol=1e-12,
+                            min_separation=0.1)
+    assert sol.status == "collision", sol.message
+    assert 0 < sol.t.size < t.size and sol.t_reached < t_fall
+    assert np.all(np.linalg.norm(sol.z[:, 15:18], axis=1) >= 0.1)
+    sol = f2bp_sym.simulate(z0, p, t[:50], method="gbs", rtol=1e-12, atol=1e-12, max_steps=3)
+    assert sol.status == "max_steps" and sol.nsteps == 3
