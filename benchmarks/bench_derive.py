@@ -101,14 +101,15 @@ def generation_per_artifact() -> dict[str, Any]:
     t["load_spec (parse expressions_o2.json)"] = time.perf_counter() - t0
     names = code_names(spec.state, spec.params, spec.param_index)
     taken = set(names.values()) | {s.name for s in spec.state + spec.params}
+    taken |= {s.name for s, _ in spec.program}
     kernels = []
     for fname, (shape, desc) in G.CONTRACT_FUNCTIONS.items():
         t0 = time.perf_counter()
-        exprs = (G.jacobian_expressions(spec) if fname == "jacobian"
-                 else list(spec.functions[fname]))
-        kernels.append(build_kernel(fname, desc, shape, exprs, taken))
-        label = "differentiate rhs + CSE" if fname == "jacobian" else "CSE"
-        t[f"kernel {fname} ({label})"] = time.perf_counter() - t0
+        exprs = list(spec.functions[fname])
+        prelude = G.program_closure(spec, exprs)
+        kernels.append(build_kernel(fname, desc, shape, exprs, taken, prelude=prelude))
+        t[f"kernel {fname} (CSE over {len(prelude)} program statements + outputs)"] = (
+            time.perf_counter() - t0)
     order = spec.order
     prefix = f"f2bp_o{order}"
     files = G.order_file_names(order)

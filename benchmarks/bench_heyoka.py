@@ -1,5 +1,6 @@
 """heyoka models of the same equations: built from the SymPy expressions in
-generated/expressions_o2.json with ``heyoka.from_sympy``.
+generated/expressions_o2.json with ``heyoka.from_sympy`` (program statements first, each a
+heyoka expression over the earlier ones, then the right-hand sides over them).
 
 * State variables: heyoka variables named like the state symbols (``R_00`` ... ``P_z``).
 * Parameters: ``heyoka.par[k]`` with k the index into the f2bp parameter vector p (so heyoka
@@ -51,12 +52,17 @@ def _symbol_map(hy, spec, scale: np.ndarray | None, params: np.ndarray | None):
         sd[sym] = hy.par[k] if params is None else hy.expression(float(params[k]))
     # integer powers >= 3 of state variables as products (see the module docstring)
     state = set(spec.state)
-    for exprs in spec.functions.values():
-        for e in exprs:
-            for pw in e.atoms(sympy.Pow):
-                if (pw.base in state and pw.exp.is_Integer and int(pw.exp) >= 3
-                        and pw not in sd):
-                    sd[pw] = hy.prod([sd[pw.base]] * int(pw.exp))
+    everything = [e for exprs in spec.functions.values() for e in exprs]
+    everything += [e for _, e in spec.program]
+    for e in everything:
+        for pw in e.atoms(sympy.Pow):
+            if (pw.base in state and pw.exp.is_Integer and int(pw.exp) >= 3
+                    and pw not in sd):
+                sd[pw] = hy.prod([sd[pw.base]] * int(pw.exp))
+    # the straight-line program (potential and Hamiltonian gradient), statement by statement:
+    # heyoka receives the same structured equations as the generated code
+    for sym, e in spec.program:
+        sd[sym] = hy.from_sympy(e, sd)
     return vars_, sd
 
 

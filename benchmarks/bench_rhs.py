@@ -78,7 +78,7 @@ def run(setup: bc.Setup, n_states: int, hy: Any, quick: bool = False,
     t_load, spec = bc.wall(lambda: load_spec(bc.SPEC_PATH))
     pvals = [float(p[k]) for k in spec.param_index]
     t_lam, f = bc.wall(lambda: sympy.lambdify([list(spec.state), list(spec.params)],
-                                              list(spec.functions["rhs"]),
+                                              spec.inline("rhs"),
                                               modules="numpy", cse=True))
     ZT = np.ascontiguousarray(Z.T)
     rows_T = list(ZT)

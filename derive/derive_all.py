@@ -20,14 +20,16 @@ _D = {}  # derived systems, inherited by forked workers
 
 
 def _row(args):
-    from f2bp_sym.verification.identities import run_row
+    from f2bp_sym.verification.identities import checks, run_row
+    from f2bp_sym.verification.program_checks import generic_checks, order_checks, run_order_row
 
     order, key = args
-    from f2bp_sym.verification.identities import checks
-
-    for c in checks(_D[order]):
+    for c in checks(_D[2]) + generic_checks(_D[2]):
         if c[0] == key:
             return order, run_row(*c)
+    for c in order_checks(order):
+        if c[0] == key:
+            return order, run_order_row(*c)
     raise KeyError(key)
 
 
@@ -42,10 +44,35 @@ def _erratum(k):
 def _codegen(args):
     order, out = args
     from f2bp_sym.codegen.generate import load_spec, render_order
+    from f2bp_sym.derivation.export import export_json
 
     t0 = time.perf_counter()
+    export_json(order, Path(out) / f"expressions_o{order}.json")
+    t1 = time.perf_counter()
     paths = render_order(load_spec(Path(out) / f"expressions_o{order}.json"), Path(out))
-    return order, [p.name for p in paths], time.perf_counter() - t0
+    return order, [p.name for p in paths], t1 - t0, time.perf_counter() - t1
+
+
+def _task(task):
+    """One unit of pool work: ("codegen", order) | ("row", order, key) | ("erratum", k)."""
+    if task[0] == "codegen":
+        return task, _codegen((task[1], task[2]))
+    if task[0] == "row":
+        return task, _row((task[1], task[2]))
+    return task, _erratum(task[1])
+
+
+def _cost(task) -> float:
+    """Rough expected seconds (longest first keeps both workers busy to the end)."""
+    if task[0] == "codegen":
+        return 4.0 * task[1] ** 1.5
+    if task[0] == "row":
+        order, key = task[1], task[2]
+        if "_o" in key:
+            return 0.2 * order**3
+        return {"casimir_flow": 11, "reduction": 6, "energy": 5, "ep_hamilton": 5,
+                "lambda_jacobi": 3.5, "structure_antisymmetry": 2.7}.get(key, 1.5)
+    return 2.0
 
 
 def configured_orders() -> list[int]:
@@ -64,54 +91,69 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
 
     from f2bp_sym.codegen.generate import render_package_files, tool_versions
-    from f2bp_sym.derivation.export import export_json
+    from f2bp_sym.derivation.generic_potential import derive_generic
     from f2bp_sym.derivation.system import derive
     from f2bp_sym.verification import report
     from f2bp_sym.verification.errata import entries
     from f2bp_sym.verification.identities import checks
+    from f2bp_sym.verification.program_checks import generic_checks, order_checks
 
     orders = configured_orders()
+    if 2 not in orders:
+        print("[tool.f2bp-sym] orders must include 2", file=sys.stderr)
+        return 2
     timings: list[tuple[str, float]] = []
-    for order in orders:
-        t0 = time.perf_counter()
-        _D[order] = derive(order)
-        export_json(_D[order], out / f"expressions_o{order}.json")
-        timings.append((f"derivation, order {order}", time.perf_counter() - t0))
-        print(f"derived order {order} in {timings[-1][1]:.1f} s", flush=True)
+    t0 = time.perf_counter()
+    _D[2] = derive(2)  # the paper's system, fully expanded: identities, errata, equations.md
+    timings.append(("derivation (expanded, order 2)", time.perf_counter() - t0))
+    t0 = time.perf_counter()
+    derive_generic()
+    timings.append(("derivation (generic potential: Legendre, bracket, Jacobian)",
+                    time.perf_counter() - t0))
+    print(f"derived in {sum(v for _, v in timings):.1f} s", flush=True)
 
-    # order 2 gets every identity; higher orders re-verify what the new V can break
-    tasks = [(2, c[0]) for c in checks(_D[2])] if 2 in _D else []
+    # the paper's identities on the expanded order-2 system, the generic-V rows, and the
+    # program rows of every configured order; the programs are exported and rendered by the
+    # workers (one task per order), everything scheduled longest first
+    row_keys = [(2, c[0]) for c in checks(_D[2]) + generic_checks(_D[2])]
     for order in orders:
-        if order != 2:
-            tasks += [(order, k) for k in ("energy", "casimir_flow", "orthogonality")]
-    n_err = len(entries(_D[2])) if 2 in _D else 0
+        row_keys += [(order, c[0]) for c in order_checks(order)]
+    n_err = len(entries(_D[2]))
+    tasks = [("codegen", o, str(out)) for o in orders]
+    tasks += [("row", o, k) for o, k in row_keys] + [("erratum", k) for k in range(n_err)]
+    results = {}
     ctx = mp.get_context("fork")
     with ctx.Pool(a.jobs) as pool:
-        gen = pool.map_async(_codegen, [(o, str(out)) for o in orders])
-        rows = pool.map(_row, tasks)
-        errs = pool.map(_erratum, range(n_err))
-        gens = gen.get()
-    for order, names, secs in gens:
-        timings.append((f"code generation, order {order} ({', '.join(names)})", secs))
+        for task, res in pool.imap_unordered(_task, sorted(tasks, key=_cost, reverse=True)):
+            results[task] = res
+    rows = [results[("row", o, k)] for o, k in row_keys]
+    errs = [results[("erratum", k)] for k in range(n_err)]
+    for o in orders:
+        order, names, t_export, t_render = results[("codegen", o, str(out))]
+        timings.append((f"potential program and export, order {order}", t_export))
+        timings.append((f"code generation, order {order} ({', '.join(names)})", t_render))
 
     failed = []
-    print(f"\n{'order':>5} {'identity':<24} {'status':<18} {'expected':<18} {'s':>7}")
+    print(f"\n{'order':>5} {'identity':<28} {'status':<30} {'s':>7}")
     for order, r in rows:
-        print(f"{order:>5} {r.key:<24} {r.status:<18} {r.expected:<18} {r.seconds:7.2f}")
-        timings.append((f"verify o{order} {r.key}", r.seconds))
+        print(f"{order:>5} {r.key:<28} {r.status:<30} {r.seconds:7.2f}")
+        timings.append((f"verify {r.key}", r.seconds))
         if not r.ok:
             failed.append((order, r.key, r.status))
-    for order in orders:
-        rs = [r for o, r in rows if o == order]
-        (out / f"verification_o{order}.md" if order != 2 else out / "verification.md"
-         ).write_text(report.verification_md(rs, order))
-    if 2 in _D:
-        (out / "errata.md").write_text(report.errata_md(errs))
-        (out / "equations.md").write_text(report.equations_md(_D[2]))
-        print(f"\nerrata: {len(errs)} printed results, "
-              f"{sum(e.verdict == 'differs' for e in errs)} differ")
-        for e in errs:
-            timings.append((f"erratum {e.label}", e.seconds))
+    n_paper = len(checks(_D[2]))
+    n_generic = len(generic_checks(_D[2]))
+    plain = [r for _, r in rows]
+    (out / "verification.md").write_text(report.verification_md(
+        plain[:n_paper], 2, generic=plain[n_paper:n_paper + n_generic],
+        per_order=plain[n_paper + n_generic:]))
+    for stale in sorted(out.glob("verification_o*.md")):
+        stale.unlink()
+    (out / "errata.md").write_text(report.errata_md(errs))
+    (out / "equations.md").write_text(report.equations_md(_D[2]))
+    print(f"\nerrata: {len(errs)} printed results, "
+          f"{sum(e.verdict == 'differs' for e in errs)} differ")
+    for e in errs:
+        timings.append((f"erratum {e.label}", e.seconds))
     render_package_files(out, orders, {k: v for k, v in tool_versions().items()
                                        if k != "python"})
     total = time.perf_counter() - t_start

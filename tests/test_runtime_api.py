@@ -124,7 +124,7 @@ def test_public_api():
     for name in ("Params", "rhs", "energy", "casimir", "potential", "velocities", "simulate",
                  "METHODS", "Solution", "F2BPInputError"):
         assert hasattr(f2bp_sym, name), name
-    assert METHODS == ("dop853", "rk4", "splitting")
+    assert METHODS == ("dop853", "gbs", "rk4", "splitting")
     assert issubclass(F2BPInputError, ValueError)
 
 
@@ -281,7 +281,7 @@ def problem():
     [
         (dict(z0=np.zeros(20)), r"z0 must have shape \(21,\)"),
         (dict(z0="nan"), "z0"),
-        (dict(method="euler"), r"method must be one of \('dop853', 'rk4', 'splitting'\)"),
+        (dict(method="euler"), r"method must be one of \('dop853', 'gbs', 'rk4', 'splitting'\)"),
         (dict(method="rk4"), "needs a step size h"),
         (dict(method="splitting", h=-0.1), "h must be a positive"),
         (dict(rtol=0.0), "rtol"),
@@ -780,7 +780,7 @@ def test_import_is_lazy():
         "assert not heavy, heavy; "
         "from f2bp_sym import (Params, rhs, jacobian, energy, casimir, potential, velocities, "
         "simulate, METHODS, Solution, F2BPInputError, InertiaIntegrals, inertia_integrals); "
-        "assert METHODS == ('dop853', 'rk4', 'splitting'); "
+        "assert METHODS == ('dop853', 'gbs', 'rk4', 'splitting'); "
         "assert set(f2bp_sym.__all__) <= set(dir(f2bp_sym)); "
         "from f2bp_sym.runtime import backends as B; "
         "assert 'f2bp_sym.runtime.pysteppers' not in sys.modules; "

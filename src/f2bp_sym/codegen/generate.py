@@ -54,7 +54,7 @@ CONTRACT_FUNCTIONS: dict[str, tuple[tuple[int, ...], str]] = {
     "potential": ((19,), "[V, dV/dGamma (3), dV/dR row-major (9), {Pi1, V} (3), {Pi2, V} (3)]"),
     "velocities": ((9,), "[Omega1 (3), Omega2 (3), Gammadot (3)]"),
 }
-_DERIVED = ("jacobian",)  # computed here, not read from the spec
+_DERIVED = ("jacobian",)  # computed here from rhs when the spec does not give it
 
 #: statements per C function before it is split into static parts
 DEFAULT_MAX_STATEMENTS = 4000
@@ -76,11 +76,27 @@ class Spec:
     functions: dict[str, tuple[sympy.Expr, ...]]
     param_index: tuple[int, ...]
     nparams: int
+    #: ordered assignments (symbol, expression) the functions may read (straight-line program)
+    program: tuple[tuple[sympy.Symbol, sympy.Expr], ...] = ()
 
     def __getitem__(self, key: str) -> Any:
-        if key not in ("order", "state", "params", "functions", "param_index", "nparams"):
+        if key not in ("order", "state", "params", "functions", "param_index", "nparams",
+                       "program"):
             raise KeyError(key)
         return getattr(self, key)
+
+    def inline(self, name: str) -> list[sympy.Expr]:
+        """The outputs of function ``name`` with every program symbol substituted.
+
+        Subexpressions stay shared in memory (one substitution per program statement), so
+        the result is cheap to build; its printed form can be large.
+        """
+        values: dict[sympy.Symbol, sympy.Expr] = {}
+        for sym, expr in self.program:
+            values[sym] = expr.xreplace(values)
+        exprs = jacobian_expressions(self) if name == "jacobian" and name not in self.functions \
+            else list(self.functions[name])
+        return [e.xreplace(values) for e in exprs]
 
 
 ParamEntry = sympy.Symbol | str | tuple[sympy.Symbol | str, int] | list
@@ -113,6 +129,7 @@ def make_spec(
     functions: Mapping[str, Sequence[sympy.Expr]],
     *,
     nparams: int | None = None,
+    program: Sequence[tuple[sympy.Symbol | str, sympy.Expr]] = (),
 ) -> Spec:
     """Build and check a :class:`Spec` from expressions in memory.
 
@@ -123,14 +140,21 @@ def make_spec(
     found in the expressions (``Symbol(name, real=True)`` if absent or ambiguous).
 
     The contract's functions (``rhs`` 21, ``energy`` 1, ``casimir`` 1, ``potential`` 19,
-    ``velocities`` 9) are required; further functions (lower-case identifiers) are generated
-    after them.
+    ``velocities`` 9) are required; ``jacobian`` (441) is optional (else differentiated from
+    ``rhs``); further functions (lower-case identifiers) are generated after them.
+
+    ``program`` is an ordered list of ``(symbol or name, expression)`` assignments; each
+    expression reads state, parameters and earlier program names, and the functions may read
+    any program name (each generated function evaluates the statements it needs, in order).
     """
     if isinstance(order, bool) or not isinstance(order, int) or order < 2:
         raise ValueError(f"order must be an integer >= 2, got {order!r}")
     names = _function_order(functions)
     raw = {name: tuple(sympy.sympify(e) for e in functions[name]) for name in names}
-    known = _symbols_by_name(e for exprs in raw.values() for e in exprs)
+    raw_program = [(str(getattr(n, "name", n)), sympy.sympify(e)) for n, e in program]
+    known = _symbols_by_name(
+        [e for exprs in raw.values() for e in exprs] + [e for _, e in raw_program]
+    )
 
     state_syms = tuple(_as_symbol(s, known) for s in state)
     if len(state_syms) != NSTATE:
@@ -148,6 +172,14 @@ def make_spec(
     if len(set(all_names)) != len(all_names):
         raise ValueError("state and parameter names must be distinct")
     canonical = {s.name: s for s in state_syms + param_syms}
+    prog: list[tuple[sympy.Symbol, sympy.Expr]] = []
+    for pname, expr in raw_program:
+        if not (pname.isidentifier() and pname.isascii()) or pname in canonical:
+            raise ValueError(f"program name {pname!r} is not a fresh identifier")
+        expr = _rebind(expr, canonical, f"program {pname}")
+        sym = known.get(pname) or sympy.Symbol(pname, real=True)
+        canonical[pname] = sym
+        prog.append((sym, expr))
 
     checked: dict[str, tuple[sympy.Expr, ...]] = {}
     for name, exprs in raw.items():
@@ -163,6 +195,8 @@ def make_spec(
     missing = [f for f in CONTRACT_FUNCTIONS if f not in _DERIVED and f not in checked]
     if missing:
         raise ValueError(f"spec lacks functions {missing}")
+    if prog and "jacobian" not in checked:
+        raise ValueError("a spec with a program must give its jacobian")
     return Spec(
         order=order,
         state=state_syms,
@@ -170,6 +204,7 @@ def make_spec(
         functions=checked,
         param_index=param_index,
         nparams=int(nparams),
+        program=tuple(prog),
     )
 
 
@@ -182,8 +217,6 @@ def _size(shape: tuple[int, ...]) -> int:
 
 def _function_order(functions: Mapping[str, Any]) -> list[str]:
     for name in functions:
-        if name in _DERIVED:
-            raise ValueError(f"function {name!r} is computed by the code generator")
         if (
             not name.isidentifier()
             or not name.isascii()
@@ -237,26 +270,49 @@ def load_spec(path: Path | str) -> Spec:
         name: [_parse_srepr(s, f"{path.name}:{name}[{i}]") for i, s in enumerate(items)]
         for name, items in data["functions"].items()
     }
+    program = [
+        (item[0], _parse_srepr(item[1], f"{path.name}:program[{i}]"))
+        for i, item in enumerate(data.get("program", []))
+    ]
     return make_spec(
-        data["order"], data["state"], data["params"], functions, nparams=data.get("nparams")
+        data["order"], data["state"], data["params"], functions, nparams=data.get("nparams"),
+        program=program,
     )
 
 
 def jacobian_expressions(spec: Spec) -> list[sympy.Expr]:
     """``d rhs_i / d z_j`` for i, j in 0..20, row-major (441 expressions)."""
+    if spec.program:
+        raise ValueError("the jacobian of a spec with a program must come with the spec")
     return [sympy.diff(f, zj) for f in spec.functions["rhs"] for zj in spec.state]
+
+
+def program_closure(spec: Spec, exprs: Sequence[sympy.Expr]) -> list[tuple[sympy.Symbol,
+                                                                         sympy.Expr]]:
+    """The program statements ``exprs`` depend on, in program order."""
+    defined = {sym: k for k, (sym, _) in enumerate(spec.program)}
+    keep: set[int] = set()
+    stack = [x for e in exprs for x in e.free_symbols if x in defined]
+    while stack:
+        k = defined[stack.pop()]
+        if k not in keep:
+            keep.add(k)
+            stack.extend(x for x in spec.program[k][1].free_symbols if x in defined)
+    return [spec.program[k] for k in sorted(keep)]
 
 
 def _kernels(spec: Spec, names: Mapping[sympy.Symbol, str]) -> list[Kernel]:
     taken = set(names.values()) | {s.name for s in spec.state + spec.params}
+    taken |= {s.name for s, _ in spec.program}
     kernels = []
     for fname in _generated_functions(spec):
-        if fname == "jacobian":
+        if fname == "jacobian" and fname not in spec.functions:
             exprs = jacobian_expressions(spec)
         else:
             exprs = list(spec.functions[fname])
         shape, description = CONTRACT_FUNCTIONS.get(fname, ((len(exprs),), fname))
-        kernels.append(build_kernel(fname, description, shape, exprs, taken))
+        prelude = program_closure(spec, exprs)
+        kernels.append(build_kernel(fname, description, shape, exprs, taken, prelude=prelude))
     return kernels
 
 

@@ -53,17 +53,26 @@ def build_kernel(
     shape: tuple[int, ...],
     exprs: Sequence[sympy.Expr],
     taken_names: Iterable[str],
+    prelude: Sequence[tuple[sympy.Symbol, sympy.Expr]] = (),
 ) -> Kernel:
-    """CSE over all ``exprs`` at once (``order="canonical"``, temporaries ``x0, x1, ...``)."""
+    """CSE over all ``exprs`` at once (``order="canonical"``, temporaries ``x0, x1, ...``).
+
+    ``prelude`` statements (a straight-line program the expressions read) are part of the
+    CSE too; they keep their names and order, with temporaries defined just before first use.
+    """
     exprs = [sympy.sympify(e) for e in exprs]
     expected = 1
     for d in shape:
         expected *= d
     if len(exprs) != expected:
         raise ValueError(f"{name}: {len(exprs)} expressions for output shape {shape}")
-    taken = set(taken_names)
-    replacements, reduced = sympy.cse(exprs, symbols=temporaries(taken), order="canonical")
-    temps, outputs = _hoist_power_bases(replacements, reduced, taken)
+    taken = set(taken_names) | {s.name for s, _ in prelude}
+    program = [s for s, _ in prelude]
+    replacements, reduced = sympy.cse(
+        [e for _, e in prelude] + exprs, symbols=temporaries(taken), order="canonical"
+    )
+    merged = _merge_program(replacements, list(zip(program, reduced[: len(program)], strict=True)))
+    temps, outputs = _hoist_power_bases(merged, reduced[len(program):], taken, set(program))
     return Kernel(
         name=name,
         description=description,
@@ -71,6 +80,43 @@ def build_kernel(
         temps=tuple(temps),
         outputs=tuple(outputs),
     )
+
+
+def _merge_program(
+    replacements: Sequence[tuple[sympy.Symbol, sympy.Expr]],
+    program: Sequence[tuple[sympy.Symbol, sympy.Expr]],
+) -> list[tuple[sympy.Symbol, sympy.Expr]]:
+    """Interleave CSE temporaries with program statements so that each is defined before use.
+
+    Program statements keep their order; each temporary is emitted just before the first
+    statement (or output) that needs it, after the temporaries it needs itself (in CSE order).
+    Temporaries only the outputs need come last.
+    """
+    if not program:
+        return list(replacements)
+    order = {sym: k for k, (sym, _) in enumerate(replacements)}
+    defs = dict(replacements)
+    done: set[sympy.Symbol] = set()
+    out: list[tuple[sympy.Symbol, sympy.Expr]] = []
+
+    def need(expr: sympy.Expr) -> None:
+        todo = sorted((x for x in expr.free_symbols if x in order and x not in done),
+                      key=order.__getitem__)
+        for x in todo:
+            if x in done:
+                continue
+            need(defs[x])
+            done.add(x)
+            out.append((x, defs[x]))
+
+    for sym, expr in program:
+        need(expr)
+        out.append((sym, expr))
+    for sym, expr in replacements:
+        if sym not in done:
+            done.add(sym)
+            out.append((sym, expr))
+    return out
 
 
 def _repeats_base(exp: sympy.Basic) -> bool:
@@ -83,6 +129,7 @@ def _hoist_power_bases(
     replacements: Sequence[tuple[sympy.Symbol, sympy.Expr]],
     reduced: Sequence[sympy.Expr],
     taken: set[str],
+    keep: set[sympy.Symbol] | None = None,
 ) -> tuple[list[tuple[sympy.Symbol, sympy.Expr]], list[sympy.Expr]]:
     """Give each compound base of a power printed as a product its own temporary.
 
@@ -116,7 +163,9 @@ def _hoist_power_bases(
     outputs = [visit(e) for e in reduced]
     if not bases:
         return temps, outputs
-    rename = dict(zip((s for s, _ in temps), temporaries(taken), strict=False))
+    keep = keep or set()
+    rename = dict(zip((s for s, _ in temps if s not in keep), temporaries(taken), strict=False))
+    rename.update({s: s for s in keep})
     temps = [(rename[s], e.xreplace(rename)) for s, e in temps]
     outputs = [e.xreplace(rename) for e in outputs]
     return temps, outputs

@@ -1,7 +1,12 @@
 """Machine-readable output of the derivation: ``generated/expressions_oN.json``.
 
-Expressions are written in ``sympy.srepr`` form over the real state and parameter symbols
-(docs/architecture.md); norms are rewritten as square roots first. The file is deterministic.
+For every order N the file holds a straight-line program (``program``: ordered
+``[name, srepr]`` assignments over the state, the parameters and earlier names): the potential
+program of :mod:`.potential_program`, then the gradient of the Hamiltonian ``Hz_l = dH/dz_l``.
+The contract's functions from :mod:`.generic_potential` (``rhs``, ``jacobian``, ``energy``,
+``casimir``, ``potential``, ``velocities``) read the state, the parameters and the program's
+names (``Vz``, ``Vz_a``, ``Vzz_a_b``, ``Hz_l``). Expressions are written in ``sympy.srepr``
+form over real symbols (docs/architecture.md). The file is deterministic.
 """
 
 from __future__ import annotations
@@ -12,38 +17,60 @@ from pathlib import Path
 import sympy as sp
 
 from ..definitions import state as s
-from ..definitions.algebra import norm_to_sqrt
-from .system import DerivedSystem
+from .generic_potential import GenericSystem, derive_generic
+from .potential_program import potential_program
 
 
-def function_table(d: DerivedSystem) -> dict[str, list[sp.Expr]]:
+def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
     """The outputs the code generator emits, by function name (contract order)."""
     return {
-        "rhs": list(d.rhs),
-        "energy": [d.H],
-        "casimir": [d.C],
-        "potential": d.potential_outputs(),
-        "velocities": d.velocity_outputs(),
+        "rhs": list(g.rhs),
+        "jacobian": list(g.jacobian),
+        "energy": [g.H],
+        "casimir": [g.C],
+        "potential": g.potential_outputs(),
+        "velocities": g.velocity_outputs(),
     }
 
 
-def export_json(d: DerivedSystem, path: Path) -> Path:
-    """Write the derived expressions of one order as JSON (sorted, srepr)."""
-    layout = s.param_layout(d.order)
-    funcs = {k: [sp.srepr(norm_to_sqrt(e)) for e in v] for k, v in function_table(d).items()}
+def program_statements(order: int) -> list[tuple[sp.Symbol, sp.Expr]]:
+    """The potential program of ``order`` followed by the Hamiltonian gradient ``Hz_l``."""
+    return list(potential_program(order).statements) + list(
+        derive_generic().gradient_statements)
+
+
+def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
+                  funcs: dict[str, list[sp.Expr]], order: int) -> None:
+    layout = s.param_layout(order)
+    known = set(layout.index) | set(s.Z)
+    for sym, expr in statements:
+        unknown = sorted(x.name for x in expr.free_symbols if x not in known)
+        if unknown:
+            raise RuntimeError(f"program statement {sym.name} reads undefined {unknown}")
+        known.add(sym)
+    for name, exprs in funcs.items():
+        used = set().union(*(e.free_symbols for e in exprs))
+        unknown = sorted(x.name for x in used if x not in known)
+        if unknown:
+            raise RuntimeError(f"{name} reads symbols defined nowhere: {unknown}")
+
+
+def export_json(order: int, path: Path) -> Path:
+    """Write the program and the functions of one order as JSON (sorted, srepr)."""
+    g = derive_generic()
+    prog = program_statements(order)
+    funcs = function_table(g)
+    _check_closed(prog, funcs, order)
+    layout = s.param_layout(order)
     params = [[sym.name, idx] for sym, idx in sorted(layout.index.items(), key=lambda t: t[1])]
-    used = set().union(*(norm_to_sqrt(e).free_symbols for v in function_table(d).values()
-                         for e in v))
-    unknown = sorted(x.name for x in used if x not in layout.index and x not in s.Z)
-    if unknown:
-        raise RuntimeError(f"expressions use symbols outside state and parameters: {unknown}")
     doc = {
         "generator": "f2bp-sym derive/derive_all.py (f2bp_sym.derivation.export)",
-        "order": d.order,
+        "order": order,
         "nparams": layout.size,
         "state": [x.name for x in s.Z],
         "params": params,
-        "functions": funcs,
+        "program": [[sym.name, sp.srepr(e)] for sym, e in prog],
+        "functions": {k: [sp.srepr(e) for e in v] for k, v in funcs.items()},
     }
     path.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
     return path

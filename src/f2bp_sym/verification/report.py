@@ -18,17 +18,35 @@ def _tex(e: sp.Expr) -> str:
     return t.replace(r"\operatorname{Norm}_{3}", r"\mathrm{N}").replace("Norm3", r"\mathrm{N}")
 
 
-def verification_md(rows: list[Row], order: int) -> str:
-    out = [HEADER.format(what="f2bp_sym.verification.identities"),
-           f"# Verification table (order-{order} potential)\n",
-           "Each row is an exact symbolic computation (see `src/f2bp_sym/verification/`). "
-           "'holds on SO(3)' means the numerator reduces to zero modulo a Groebner basis of "
-           "the SO(3) ideal but not on all of R^9; timings are printed by `make derive` and "
-           "written to `build/derive-timings.md` (kept out of this file so it is "
-           "byte-reproducible).\n",
-           "| key | identity | status | expected | method |", "|---|---|---|---|---|"]
+def _table(rows: list[Row]) -> list[str]:
+    out = ["| key | identity | status | expected | method |", "|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r.key} | {r.identity} | {r.status} | {r.expected} | {r.method} |")
+    return out
+
+
+def verification_md(rows: list[Row], order: int, generic: list[Row] | None = None,
+                    per_order: list[Row] | None = None) -> str:
+    out = [HEADER.format(what="f2bp_sym.verification"),
+           "# Verification table\n",
+           "Each row is an exact computation (see `src/f2bp_sym/verification/`). "
+           "'holds on SO(3)' means the numerator reduces to zero modulo a Groebner basis of "
+           "the SO(3) ideal but not on all of R^9; 'holds at exact rational points' means the "
+           "difference is exactly zero in rational arithmetic at random rational points (a "
+           "non-zero value would prove the equations wrong). Timings are printed by "
+           "`make derive` and written to `build/derive-timings.md` (kept out of this file so "
+           "it is byte-reproducible).\n",
+           f"## The paper's system, fully expanded (order-{order} potential)\n",
+           *_table(rows)]
+    if generic:
+        out += ["", "## Hamilton's equations for an arbitrary potential V(R, Gamma)\n",
+                "The generated code computes zdot = B(z) grad H with H = H_kin + V and the "
+                "partials of V supplied by the potential program of each order "
+                "(`f2bp_sym.derivation.generic_potential`).\n", *_table(generic)]
+    if per_order:
+        out += ["", "## The potential program and the generated vector field, per order\n",
+                "`f2bp_sym.derivation.potential_program`; N is the order.\n",
+                *_table(per_order)]
     return "\n".join(out) + "\n"
 
 
