@@ -94,22 +94,42 @@ def dense_error(lib, seq, hmax):
 @pytest.mark.parametrize("seq,bound", [("bulirsch", 1e-11), ("romberg", 1e-11),
                                        ("harmonic", 3e-10)])
 def test_dense_output_accuracy(lib, seq, bound):
-    """The dense output (degree 7) on a circular orbit, steps capped at 0.25 rad: measured
-    5e-13 (bulirsch), 9e-14 (romberg), 7e-11 (harmonic: fewer rows per parity class and more
-    round-off); its error falls like H^8 (romberg: 2.4e-11 at H = 0.5 rad, 9e-14 at 0.25,
-    1.6e-15 at 0.125)."""
+    """The dense output on a circular orbit, steps capped at 0.25 rad (measured before the
+    dense-output step limit: 5e-13 bulirsch, 9e-14 romberg, 7e-11 harmonic)."""
     assert dense_error(lib, seq, 0.25) < bound
-    if seq == "romberg":
-        assert dense_error(lib, seq, 0.5) > 50 * dense_error(lib, seq, 0.25)
 
 
-@pytest.mark.xfail(strict=True, reason="open bug: on e = 0.6 the step control lets errors far "
-                   "above rtol through (2.7e-8 bulirsch, 3.3e-9 harmonic, 3.6e-5 romberg)")
+@pytest.mark.parametrize("seq", SEQS)
+def test_dense_output_between_long_steps(lib, seq):
+    """Outputs between step ends with long steps (circular orbit, rtol = atol = 1e-13, 4 orbits,
+    100 outputs per orbit; without outputs the steps are ~0.7 rad): the dense output is kept
+    accurate by its error estimate (shorter steps or landing on the output when the estimate
+    is above the tolerance).  Before: ~1e-8 between step ends.  Bound: 100 x rtol x orbits
+    against the exact solution (measured 1.8e-12 bulirsch, 7e-14 romberg, 7e-12 harmonic; the
+    step ends alone: 8e-12, 2e-12, 2e-12)."""
+    tol, t_end = 1e-13, 4 * 2 * math.pi
+    t = np.linspace(0.0, t_end, 401)
+    st = gbs(lib, circular(1.0, 0.0), t_end, tol, seq)
+    y = np.empty((t.size, 6))
+    assert st.advance(t, y) == B.SUCCESS
+    exact = np.array([circular(1.0, ti) for ti in t])
+    assert np.abs(y - exact).max() < 100 * tol * 4
+    assert st.stats.nsteps < t.size  # not one step per output
+
+
 @pytest.mark.parametrize("seq", SEQS)
 def test_eccentric_kepler_against_analytic(lib, seq):
     """e = 0.6: 5 orbits at rtol 1e-13 against the analytic solution (Kepler's equation) at
-    the orbit ends.  t_eval on whole orbits only: between step ends the degree-7 dense output
-    is far less accurate than the steps when the steps are long (see test_dense_output_*)."""
+    the orbit ends (periapsis passages, inside steps: dense output).
+
+    Bound 1e-9: the tolerance is per step (local error <= rtol |y|, checked in
+    test_local_errors_within_tolerance), and on a Kepler orbit a local energy error made near
+    periapsis grows linearly into an along-track error: at the end it is amplified by
+    ~ 3 n (T - t_i) v_p^2 ~ 400 (position) to ~1000 (velocity, at periapsis), so ~90 steps at
+    the tolerance allow ~1e-8; with local extrapolation the local errors are ~0.01 of it.
+    Measured 1.1e-10 bulirsch, 2.2e-11 romberg, 2.8e-10 harmonic (dop853: 4e-11).  Before the
+    fix (estimate of the last column, dense output from long steps): 2.7e-8, 3.6e-5, 3.3e-9.
+    100 x rtol x orbits = 5e-11 is met by romberg only."""
     y0 = eccentric_y0()
     t_end = 5 * 2 * math.pi
     t = np.linspace(0.0, t_end, 6)
@@ -119,6 +139,36 @@ def test_eccentric_kepler_against_analytic(lib, seq):
     pos, vel = analytic.kepler(y0[:3], y0[3:], 1.0, t)
     assert np.abs(y[:, :3] - pos).max() < 1e-9
     assert np.abs(y[:, 3:] - vel).max() < 1e-9
+
+
+@pytest.mark.parametrize("tol", [1e-11, 1e-13])
+@pytest.mark.parametrize("seq", SEQS)
+def test_local_errors_within_tolerance(lib, seq, tol):
+    """The step control itself: every step of 5 orbits at e = 0.6, against the analytic
+    solution started from the step's initial state, in the step control's norm (RMS of the
+    error / (atol + rtol max(|y0|, |y1|))) is <= 1.5 (the error estimate is an estimate:
+    measured max 1.17 harmonic at 1e-11, 0.63 bulirsch, 0.22 romberg).  Before the fix 2.9
+    (bulirsch, 1e-13): the estimate ||T_kk - T_k,k-1|| of the last column was taken outside
+    the asymptotic regime of the extrapolation, where T_kk is no better than T_k,k-1."""
+    y0 = eccentric_y0()
+    t_end = 5 * 2 * math.pi
+    st = gbs(lib, y0, t_end, tol, seq)
+    y = np.empty((1, 6))
+    tp, yp = st.current()
+    worst = 0.0
+    while True:
+        status = st.advance(np.array([t_end]), y, step_limit=st.stats.nsteps + 1)
+        t, yc = st.current()
+        if t != tp:
+            pos, vel = analytic.kepler(yp[:3], yp[3:], 1.0, np.array([t - tp]))
+            ex = np.concatenate([pos[0], vel[0]])
+            sk = tol + tol * np.maximum(np.abs(yp), np.abs(ex))
+            worst = max(worst, math.sqrt(np.mean(((yc - ex) / sk) ** 2)))
+        tp, yp = t, yc
+        if status == B.SUCCESS:
+            break
+        assert status == B.MAX_STEPS
+    assert worst < 1.5, worst
 
 
 def test_error_falls_with_tolerance(lib):
@@ -167,18 +217,22 @@ def test_chunk_boundaries_do_not_change_results(lib, seq):
             assert inside >= 5
 
 
-def test_outputs_do_not_change_the_steps(lib):
-    """Dense output: the steps (and the final state) are the same for 2 and 500 outputs."""
+def test_outputs_keep_the_trajectory(lib):
+    """Dense output: 2 vs 500 outputs.  Outputs inside a step may shorten it (when the dense
+    output's error estimate is above the tolerance), so the steps may differ; the final
+    states agree at the tolerance level and with the analytic solution."""
     y0 = eccentric_y0()
     t_end = 2 * 2 * math.pi
-    runs = []
+    pos, vel = analytic.kepler(y0[:3], y0[3:], 1.0, np.array([t_end]))
+    ex = np.concatenate([pos[0], vel[0]])
+    finals = []
     for t in (np.array([0.0, t_end]), np.linspace(0.0, t_end, 500)):
         st = gbs(lib, y0, t_end, 1e-12)
         y = np.empty((t.size, 6))
         assert st.advance(t, y) == B.SUCCESS
-        runs.append((y[-1], st.stats.nsteps, st.stats.nfev))
-    np.testing.assert_array_equal(runs[0][0], runs[1][0])
-    assert runs[0][1:] == runs[1][1:]
+        finals.append(y[-1])
+        assert np.abs(y[-1] - ex).max() < 2e-9
+    assert np.abs(finals[0] - finals[1]).max() < 2e-9
 
 
 # ---- the F2BP through simulate --------------------------------------------------------------
@@ -249,3 +303,28 @@ def test_collision_and_max_steps():
     assert np.all(np.linalg.norm(sol.z[:, 15:18], axis=1) >= 0.1)
     sol = f2bp_sym.simulate(z0, p, t[:50], method="gbs", rtol=1e-12, atol=1e-12, max_steps=3)
     assert sol.status == "max_steps" and sol.nsteps == 3
+
+
+def test_scenario_methods_match_simulate():
+    from f2bp_sym.runtime import scenario
+
+    assert scenario.METHODS == I.METHODS
+
+
+def test_scenario_with_gbs_runs():
+    """The shipped didymos scenario with integrator.method = gbs (scenario validation accepts
+    it), 0.5 orbits: runs, conserves energy at the tolerance level and agrees with dop853."""
+    import f2bp_sym
+    from f2bp_sym.runtime.scenario import load_scenario
+
+    runs = {}
+    for method in ("gbs", "dop853"):
+        sc = load_scenario("didymos", {"integrator.method": method, "time.duration": 0.5})
+        z0, p, t, kw = sc.build()
+        assert kw["method"] == method
+        runs[method] = f2bp_sym.simulate(z0, p, t, **kw)
+    a, b = runs["gbs"], runs["dop853"]
+    assert a.status == "success", a.message
+    assert a.diagnostics["energy_rel_drift"] < 1e-10
+    scale = np.abs(b.z[:, 15:18]).max()
+    assert np.abs(a.z[:, 15:18] - b.z[:, 15:18]).max() < 1e-8 * scale

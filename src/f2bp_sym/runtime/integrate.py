@@ -9,14 +9,18 @@ Methods (:data:`METHODS`):
     does not depend on how many outputs are requested.
 ``"gbs"``
     Gragg-Bulirsch-Stoer extrapolation (Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.9):
-    Gragg's midpoint rule with 2, 4, 6, 8, 12, 16, 24, ... substeps (Bulirsch's sequence),
-    Aitken-Neville extrapolation in h^2 up to order 20, adaptive order and step size from
-    ``rtol``/``atol``, y and t carried with their rounding errors; dense output at ``t_eval``
-    (degree <= 7 interpolant from the midpoint values of the tableau rows; it never changes the
-    steps, and between step ends it is less accurate than the steps when they are long: its
-    error falls like H^8).  ``backend="c"`` only.  Few,
-    long, high-order steps: the method for tight tolerances; its tolerance is per step, so
-    long runs may need rtol below 1e-16 (meaningful: the arithmetic is compensated).
+    Gragg's midpoint rule with 2, 4, 8, 16, ... substeps (Romberg's sequence, the default: the
+    most reliable at tight tolerances; Bulirsch's and the harmonic one for tests/benchmarks),
+    Aitken-Neville extrapolation in h^2, adaptive order and step size from ``rtol``/``atol``
+    (the error estimate of the last column is enlarged when the tableau is outside its
+    asymptotic regime), y and t carried with their rounding errors.  Dense output at
+    ``t_eval``: a degree <= 7 interpolant from the midpoint values of the tableau rows, with an
+    error estimate; when an output falls inside a step and the estimate is above the tolerance
+    (floor: 4 eps relative), the step is shortened or ends exactly on the output time, so the
+    outputs are as accurate as the steps but the steps depend on ``t_eval`` (with many outputs
+    per orbit: about one step per output).  ``backend="c"`` only.  Few, long, high-order steps:
+    the method for tight tolerances; its tolerance is per step, so long runs may need rtol
+    below 1e-15 (meaningful: the arithmetic is compensated).
 ``"rk4"``
     Classical fixed-step Runge-Kutta.  Output rule (also for ``"splitting"``): from one output
     time to the next the integrator takes ``k = ceil((t_{i+1} - t_i) / h - 1e-9)`` equal steps, so
@@ -273,14 +277,14 @@ class _CRK4(B._CStepper):
 
 #: step-number sequences of the C gbs (F2BP_GBS_SEQ_* in f2bp_integrators.h)
 _GBS_SEQUENCES = {"harmonic": 0, "bulirsch": 1, "romberg": 2}
-_gbs_sequence_name = ["bulirsch"]
+_gbs_sequence_name = ["romberg"]
 
 
 @contextlib.contextmanager
 def _gbs_sequence(name: str) -> Iterator[None]:
     """Within the block, :func:`simulate` runs gbs with the step-number sequence ``name``
-    (``"bulirsch"``: 2, 4, 6, 8, 12, 16, 24, ..., the default; ``"harmonic"``: 2, 4, 6, 8, ...;
-    ``"romberg"``: 2, 4, 8, 16, ...).  For tests and benchmarks."""
+    (``"romberg"``: 2, 4, 8, 16, ..., the default; ``"bulirsch"``: 2, 4, 6, 8, 12, 16, 24, ...;
+    ``"harmonic"``: 2, 4, 6, 8, ...).  For tests and benchmarks."""
     if name not in _GBS_SEQUENCES:
         raise ValueError(f"sequence must be one of {tuple(_GBS_SEQUENCES)}, got {name!r}")
     old = _gbs_sequence_name[0]

@@ -98,9 +98,9 @@ File format (every table and key; ``?`` = optional, with its default)
                                 #   default n_outputs = 1001 (t0 and the end included)
 
     [integrator]                # ?
-    method = "dop853"           # ? "dop853" | "rk4" | "splitting"
-    rtol = 1e-12                # ? > 0 (dop853)
-    atol = 1e-12                # ? > 0 (dop853), absolute, in the state's units; or a list of
+    method = "dop853"           # ? "dop853" | "gbs" | "rk4" | "splitting"
+    rtol = 1e-12                # ? > 0 (dop853, gbs)
+    atol = 1e-12                # ? > 0 (dop853, gbs), absolute, in the state's units; or a list of
                                 #   21 values (one per component of z); or "scaled": rtol times
                                 #   each block's size at t0 (R: 1, |Pi1|, |Pi2| (at least
                                 #   tr(I2)/3 times the orbital rate), |Gamma|, |P|), i.e. a
@@ -162,7 +162,7 @@ DURATION_UNITS = {
     "s": 1.0, "seconds": 1.0, "min": 60.0, "minutes": 60.0, "h": 3600.0, "hours": 3600.0,
     "d": 86400.0, "days": 86400.0,
 }
-METHODS = ("dop853", "rk4", "splitting")
+METHODS = ("dop853", "gbs", "rk4", "splitting")  # = integrate.METHODS (tested)
 FIXED_STEP = ("rk4", "splitting")
 DEFAULT_N_OUTPUTS = 1001
 

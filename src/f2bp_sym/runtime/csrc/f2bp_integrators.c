@@ -1350,6 +1350,15 @@ int f2bp_splitting_run(double *work, f2bp_rhs_fn potential, const double *p,
 /* fac_j = (err_j / S1)^(1/(2j-1)) / S2 (bounded) and the work per unit step                   */
 /* W_j = A_j / H_j (A_j = right-hand side evaluations for rows 1..j, here 1 + j^2); the next  */
 /* order is the neighbour of the accepted column with the least W_j.                          */
+/* Asymptotic-regime check (ours, from the error expansion of the tableau in [HNW] II.9):     */
+/* err_j estimates the error of T_{j,j-1}; the accepted T_jj is better only while the tableau */
+/* is in its asymptotic regime.  q_j = (err_j / err_{j-1}) (n_j / n_1)^2 estimates the ratio  */
+/* error(T_jj) / error(T_{j,j-1}); above QMAX err_j is multiplied by q_j / QMAX (on long steps */
+/* of an e = 0.6 Kepler orbit the plain estimate let local errors of 3 x tol through).        */
+/* Dense output: its error estimate (the interpolant minus the one of one degree less, at     */
+/* theta = 1/4, 3/4) must be <= 1 in the norm of the tolerance (floor 4 eps relative) when an */
+/* output lies inside the step; otherwise the step is redone shorter (H (1/e)^(1/(S+4))), and */
+/* the next step is shortened or ends exactly on the output time by prediction.               */
 /*                                                                                            */
 /* Arithmetic: the midpoint chains and the tableau hold increments (small numbers), the       */
 /* right-hand side is evaluated at y + (ylo + z_i); y and t are carried with their rounding    */
@@ -1363,7 +1372,7 @@ int f2bp_splitting_run(double *work, f2bp_rhs_fn potential, const double *p,
 /* have expansions in h^2 and are extrapolated over the rows of the class of the accepted     */
 /* column kc.  The interpolant P(theta), theta = (x - t) / H, of degree S + 4 (S <= 3) matches */
 /* these S + 1 midpoint derivatives and y, H f at both ends of the step.  It is only built   */
-/* when an output time falls in the step, and never changes the steps.                        */
+/* when an output time falls in the step.                                                     */
 /* ------------------------------------------------------------------------------------------ */
 
 #define GBS_KMAX F2BP_GBS_KMAX
@@ -1373,6 +1382,13 @@ static const double GBS_FMIN = 0.02; /* H_new / H <= 1 / FMIN^(1/(2j-1)) ... */
 static const double GBS_FMAX = 4.0;  /* ... and >= 1 / (FMAX / FMIN^(1/(2j-1))) */
 static const double GBS_FDEC = 0.9;  /* lower the order when W_{k-1} < FDEC W_k */
 static const double GBS_FINC = 0.9;  /* raise the order when W_k < FINC W_{k-1} */
+/* largest accepted q_j = (err_j / err_{j-1}) (n_j / n_1)^2, the estimated ratio of the errors
+ * of T_jj and T_{j,j-1}; above it err_j is scaled by q_j / QMAX (see the header comment) */
+static const double GBS_QMAX = 0.1;
+static const double GBS_DSAFE = 0.9; /* safety factor of the dense-output step limit */
+static const double GBS_DTOL = 1.0; /* accepted dense-output error estimate */
+/* relative floor of the dense-output tolerance: an interpolated double is not more accurate */
+static const double GBS_DEPS = 4.0 * DBL_EPSILON;
 
 /* step-number sequences (F2BP_GBS_SEQ_*) and their number of rows */
 static const int GBS_SEQ[3][GBS_KMAX] = {
@@ -1385,7 +1401,7 @@ static const int GBS_ROWS[3] = {10, 10, 8};
 /* work layout: header, then n-vectors */
 enum {
     GW_T = 0, GW_TLO, GW_H, GW_K, GW_STARTED, GW_REJECT, GW_NONFIN, GW_DENSE,
-    GW_TOLD, GW_TOLDLO, GW_HOLD, GW_DS, GW_SEQ, GW_HDR
+    GW_TOLD, GW_TOLDLO, GW_HOLD, GW_DS, GW_SEQ, GW_EINT, GW_HINT, GW_SINT, GW_HDR
 };
 enum {
     GV_Y = 0, GV_YLO, GV_F0, GV_YNEW, GV_YNEWLO, GV_FNEW, GV_ARG, GV_ZA, GV_ZB, GV_ZALO,
@@ -1406,7 +1422,7 @@ int f2bp_gbs_init(double *work, long n, double t0, const double *y0)
     memset(work, 0, (size_t)f2bp_gbs_work_size(n) * sizeof(double));
     work[GW_T] = t0;
     work[GW_TOLD] = t0;
-    work[GW_SEQ] = F2BP_GBS_SEQ_BULIRSCH;
+    work[GW_SEQ] = F2BP_GBS_SEQ_ROMBERG;
     memcpy(work + GW_HDR + GV_Y * n, y0, (size_t)n * sizeof(double));
     return F2BP_STATUS_SUCCESS;
 }
@@ -1574,12 +1590,13 @@ static void gbs_inv4(double M[4][4], double Mi[4][4])
  * P(theta) = sum_{s<=S} B_s u^s + u^(S+1) (C_0 + C_1 u + C_2 u^2 + C_3 u^3), u = theta - 1/2,
  * stored in P[0..3] = B (zero above S), P[4..7] = C; returns S */
 static int gbs_dense(long n, const double *D, int kc, const int *seq, double H,
-                     const double *f0, const double *fnew, const double *dy, double *P)
+                     const double *f0, const double *fnew, const double *dy, double *P,
+                     const double *scal, double *errint)
 {
     static const double fact[4] = {1.0, 1.0, 2.0, 6.0};
     int js[GBS_KMAX], nrow[4], rows[4][GBS_KMAX], S = 0, s, j, l, q, r, c;
     const int par = (seq[kc - 1] / 2) % 2;
-    double M[4][4], Mi[4][4], v[GBS_KMAX];
+    double M[4][4], Mi[4][4], Ml[4][4], Mli[4][4], v[GBS_KMAX], esum = 0.0;
     long i;
     for (s = 0; s < 4; ++s) {
         nrow[s] = 0;
@@ -1602,6 +1619,15 @@ static int gbs_dense(long n, const double *D, int kc, const int *seq, double H,
         }
     }
     gbs_inv4(M, Mi);
+    /* the interpolant of one degree less (without the midpoint derivative of order S) */
+    for (r = 0; r < 2; ++r) {
+        const double u = r == 0 ? -0.5 : 0.5;
+        for (c = 0; c < 4; ++c) {
+            Ml[2 * r][c] = pow(u, S + c);
+            Ml[2 * r + 1][c] = (double)(S + c) * (S + c == 0 ? 0.0 : pow(u, S + c - 1));
+        }
+    }
+    gbs_inv4(Ml, Mli);
     for (i = 0; i < n; ++i) {
         double B[4] = {0.0, 0.0, 0.0, 0.0}, rhs[4], Qm, Qp, dQm, dQp;
         for (s = 0; s <= S; ++s) {
@@ -1628,7 +1654,40 @@ static int gbs_dense(long n, const double *D, int kc, const int *seq, double H,
             P[(4 + r) * n + i] = Mi[r][0] * rhs[0] + Mi[r][1] * rhs[1] + Mi[r][2] * rhs[2] +
                                  Mi[r][3] * rhs[3];
         }
+        {
+            /* error estimate: the two interpolants at u = +-1/4 (P - Pl vanishes to second
+             * order at both ends and to order S - 1 at the midpoint) */
+            double Bl[4], Cl[4], rl[4], dmax = 0.0;
+            int g;
+            for (s = 0; s < 4; ++s) {
+                Bl[s] = s < S ? B[s] : 0.0;
+            }
+            Qm = Bl[0] - 0.5 * Bl[1] + 0.25 * Bl[2] - 0.125 * Bl[3];
+            Qp = Bl[0] + 0.5 * Bl[1] + 0.25 * Bl[2] + 0.125 * Bl[3];
+            dQm = Bl[1] - Bl[2] + 0.75 * Bl[3];
+            dQp = Bl[1] + Bl[2] + 0.75 * Bl[3];
+            rl[0] = -Qm;
+            rl[1] = H * f0[i] - dQm;
+            rl[2] = dy[i] - Qp;
+            rl[3] = H * fnew[i] - dQp;
+            for (r = 0; r < 4; ++r) {
+                Cl[r] = Mli[r][0] * rl[0] + Mli[r][1] * rl[1] + Mli[r][2] * rl[2] +
+                        Mli[r][3] * rl[3];
+            }
+            for (g = 0; g < 2; ++g) {
+                const double u = g == 0 ? -0.25 : 0.25;
+                const double b = ((B[3] * u + B[2]) * u + B[1]) * u + B[0];
+                const double bl = ((Bl[3] * u + Bl[2]) * u + Bl[1]) * u + Bl[0];
+                const double cc = ((P[(7) * n + i] * u + P[6 * n + i]) * u + P[5 * n + i]) * u +
+                                  P[4 * n + i];
+                const double cl = ((Cl[3] * u + Cl[2]) * u + Cl[1]) * u + Cl[0];
+                const double d = (b + pow(u, q) * cc) - (bl + pow(u, S) * cl);
+                dmax = fmax(dmax, fabs(d));
+            }
+            esum += (dmax / scal[i]) * (dmax / scal[i]);
+        }
     }
+    *errint = sqrt(esum / (double)n);
     return S;
 }
 
@@ -1745,7 +1804,8 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         const double te = t_eval[i];
         while (te > t) {
             double Hj[GBS_KMAX + 2], W[GBS_KMAX + 2], Hn, t_new, t_newlo = 0.0;
-            int last = 0, kc = 0, accept = 0, knew;
+            double eprev = 0.0;
+            int last = 0, land = 0, kc = 0, accept = 0, knew;
             if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
                 status = F2BP_STATUS_MAX_STEPS;
                 goto done;
@@ -1757,6 +1817,23 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             if (t + 1.01 * H >= t_end) {
                 H = (t_end - t) - tlo;
                 last = 1;
+            }
+            if (te < t + H && work[GW_HINT] > 0.0) {
+                /* an output inside the step: keep the dense output accurate (its error
+                 * estimate, scaled from the last step that built it like H^(S+4)) */
+                const double ex = work[GW_SINT] + 4.0;
+                const double pred = work[GW_EINT] * pow(H / work[GW_HINT], ex) / GBS_DTOL;
+                if (pred > 1.0) {
+                    const double hl = H * GBS_DSAFE * pow(pred, -1.0 / ex);
+                    if (hl < te - t) {
+                        H = (te - t) - tlo; /* land on te */
+                        land = 1;
+                        last = 0;
+                    } else {
+                        H = hl;
+                        last = 0;
+                    }
+                }
             }
             stats->nsteps += 1;
             for (j = 1; j <= k + 1; ++j) {
@@ -1779,6 +1856,17 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 if (!isfinite(err)) {
                     kc = -1;
                     break;
+                }
+                {
+                    const double raw = err;
+                    if (j >= 3 && eprev > 0.0) {
+                        const double r = (double)seq[j - 1] / (double)seq[0];
+                        const double q = raw / eprev * r * r;
+                        if (q > GBS_QMAX) {
+                            err *= q / GBS_QMAX;
+                        }
+                    }
+                    eprev = raw;
                 }
                 {
                     const double expo = 1.0 / (double)(2 * j - 1), fmin_ = pow(GBS_FMIN, expo);
@@ -1846,12 +1934,13 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             }
             if (last) {
                 t_new = t_end;
+            } else if (land) {
+                t_new = te;
             } else {
                 double e;
                 t_new = two_sum(t, H, &e);
                 t_new = two_sum(t_new, e + tlo, &t_newlo);
             }
-            stats->naccept += 1;
             f(ynew, p, fnew);
             stats->nfev += 1;
             if (!all_finite(ynew, n) || !all_finite(fnew, n)) {
@@ -1894,14 +1983,33 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 Hn = Hj[kc] * A[knew] / A[kc];
             }
             Hn = fmin(Hn, hmax);
-            /* dense output only when an output time falls inside this step */
+            /* dense output only when an output time falls inside this step; if its error
+             * estimate is above the tolerance, the step is redone shorter (or landing on te) */
             if (te <= t_new) {
+                double eint, *scal = ch.arg;
+                for (c = 0; c < n; ++c) {
+                    scal[c] = (atol_vec ? atol_vec[c] : atol) +
+                              fmax(rtol, GBS_DEPS) * fmax(fabs(y[c]), fabs(ynew[c]));
+                }
                 work[GW_DS] = (double)gbs_dense(n, D, kc, seq, H, f0, fnew,
-                                                T + (long)(kc - 1) * n, P);
+                                                T + (long)(kc - 1) * n, P, scal, &eint);
+                work[GW_EINT] = eint;
+                work[GW_HINT] = H;
+                work[GW_SINT] = work[GW_DS];
+                if (te < t_new && eint > GBS_DTOL) {
+                    const double ex = work[GW_DS] + 4.0;
+                    H = H * GBS_DSAFE * pow(eint / GBS_DTOL, -1.0 / ex);
+                    k = knew;
+                    reject = 1;
+                    stats->nreject += 1;
+                    work[GW_DENSE] = 0.0;
+                    continue;
+                }
                 work[GW_DENSE] = 1.0;
             } else {
                 work[GW_DENSE] = 0.0;
             }
+            stats->naccept += 1;
             memcpy(yold, y, (size_t)n * sizeof(double));
             memcpy(yoldlo, ylo, (size_t)n * sizeof(double));
             memcpy(y, ynew, (size_t)n * sizeof(double));

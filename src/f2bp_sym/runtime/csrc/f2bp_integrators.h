@@ -91,12 +91,13 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y);
 int f2bp_dop853_set_precision(double *work, int mode);
 
 /* ---- GBS: Gragg-Bulirsch-Stoer extrapolation (HNW Sec. II.9): Gragg's explicit midpoint rule
- * with n_j substeps (sequences below; default Bulirsch 2, 4, 6, 8, 12, 16, 24, ...), Aitken-Neville extrapolation in h^2 over up to
+ * with n_j substeps (sequences below; default Romberg 2, 4, 8, 16, ...), Aitken-Neville
+ * extrapolation in h^2 over up to
  * F2BP_GBS_KMAX rows (order 2 k for column k), adaptive order and step size (rtol, atol or
  * atol_vec, h = initial step or 0, hmax, t_end as for DOP853), y and t carried with their
  * rounding errors (TwoSum), dense output of degree <= 7 from midpoint derivatives (no extra
- * evaluations; built only for steps that contain an output time, so outputs never change the
- * steps).  Work: f2bp_gbs_work_size(n) doubles holding the whole integrator state between
+ * evaluations; built only for steps that contain an output time; when its error estimate is
+ * above the tolerance such a step is shortened or ends on the output time).  Work: f2bp_gbs_work_size(n) doubles holding the whole integrator state between
  * calls (results do not depend on where calls end). */
 #define F2BP_GBS_KMAX 10
 long f2bp_gbs_work_size(long n);
@@ -106,7 +107,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                  const f2bp_options *opt, f2bp_stats *stats);
 void f2bp_gbs_current(const double *work, long n, double *t, double *y);
 /* step-number sequence, set after f2bp_gbs_init and before the first run (BAD_INPUT otherwise):
- * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ... (default), Romberg 2, 4, 8, ...
+ * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ..., Romberg 2, 4, 8, ... (default)
  * The harmonic sequence is cheapest per order, but its extrapolation weights amplify round-off
  * (sum |weights| = 256 for 9 rows, vs 8 for Bulirsch and 2 for Romberg): below rtol ~ 1e-15 its
  * error estimates hit that noise and the steps collapse. */
