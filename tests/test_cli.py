@@ -530,3 +530,34 @@ def test_ctrl_c_saves_partial_trajectory(tmp_path):
     run = load_run(out)
     assert run["status"] == "interrupted" and 1 <= len(run["t"]) < 100001
     assert "Traceback" not in stderr
+
+
+@needs_simulate
+@pytest.mark.parametrize("order", [4, 6])
+def test_end_to_end_didymos_higher_order(tmp_path, capsys, order):
+    """`--order N` runs the order-N generated code from the CLI (ellipsoid inertia integrals):
+    conserved quantities hold and the orbit differs from order 2 by a small amount."""
+    runs = {}
+    for o in (2, order):
+        out = tmp_path / f"o{o}.npz"
+        code, _, err = run_cli("simulate", "didymos", "-o", out, "--duration", "1 orbits",
+                               "--order", str(o), "-q", capsys=capsys)
+        assert code == 0, err
+        runs[o] = load_run(out)
+        assert runs[o]["status"] == "success"
+        d = runs[o]["diagnostics"]
+        assert d["energy_rel_drift"] < 1e-10 and d["casimir_rel_drift"] < 1e-10
+    d_sep = np.abs(runs[order]["separation"] - runs[2]["separation"]).max()
+    assert 1e-6 < d_sep < 5.0, d_sep
+
+
+@needs_simulate
+def test_end_to_end_gbs_method(tmp_path, capsys):
+    out = tmp_path / "gbs.npz"
+    code, _, err = run_cli("simulate", "didymos", "-o", out, "--duration", "0.5 orbits",
+                           "--method", "gbs", "--rtol", "1e-13", "--atol", "1e-13", "-q",
+                           capsys=capsys)
+    assert code == 0, err
+    run = load_run(out)
+    assert run["status"] == "success"
+    assert run["diagnostics"]["energy_rel_drift"] < 1e-11

@@ -231,3 +231,29 @@ def test_params_length_and_missing_integrals():
                                                for n in range(3, order + 1)),)
     with pytest.raises(fb.F2BPInputError, match="T1"):
         fb.Params(G=1.0, m1=1.0, m2=1.0, I1=(1, 1, 1), I2=(1, 1, 1), order=4)
+
+
+def test_order2_generated_equals_the_expanded_derivation():
+    """The generated order-2 code (potential program + B grad H) against the derivation's fully
+    expanded Hamilton equations and Hamiltonian, lambdified independently of the code generator."""
+    import sympy as sp
+
+    from f2bp_sym.definitions import state as s
+    from f2bp_sym.definitions.algebra import norm_to_sqrt
+    from f2bp_sym.derivation.system import derive
+
+    d = derive(2)
+    p = fb.Params(G=1.3, m1=2.0, m2=0.7, I1=[[1.1, 0.1, -0.05], [0.1, 1.3, 0.02],
+                                           [-0.05, 0.02, 1.6]], I2=(0.2, 0.25, 0.31))
+    layout = s.param_layout(2)
+    params = sorted(layout.index, key=layout.index.__getitem__)
+    f = sp.lambdify([s.Z, params], [norm_to_sqrt(e) for e in list(d.rhs) + [d.H]],
+                    modules="numpy")
+    z = _states(5, seed=77)
+    pv = [p.vector[layout.index[x]] for x in params]
+    got_rhs, got_H = fb.rhs(z, p), fb.energy(z, p)
+    for k in range(5):
+        want = np.array(f(z[k], pv), dtype=float)
+        scale = np.abs(want[:21]).max()
+        assert np.abs(got_rhs[k] - want[:21]).max() < 1e-13 * scale
+        assert abs(got_H[k] - want[21]) < 1e-13 * abs(want[21])

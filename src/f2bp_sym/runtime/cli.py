@@ -163,12 +163,13 @@ def _scenario_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--order", type=_order, metavar="N",
                    help="order N >= 2 of the mutual-potential expansion (default: the "
                         "scenario's `order`, usually 2)")
-    g.add_argument("--method", choices=("dop853", "rk4", "splitting"),
-                   help="integrator: dop853 (adaptive Dormand-Prince 8(5,3)), rk4 (fixed step, "
-                        "needs --h), splitting (symplectic Lie-group splitting, fixed step, needs "
-                        "--h)")
+    g.add_argument("--method", choices=("dop853", "gbs", "rk4", "splitting"),
+                   help="integrator: dop853 (adaptive Dormand-Prince 8(5,3)), gbs (adaptive "
+                        "Gragg-Bulirsch-Stoer extrapolation, for very tight tolerances), rk4 "
+                        "(fixed step, needs --h), splitting (symplectic Lie-group splitting, "
+                        "fixed step, needs --h)")
     g.add_argument("--rtol", type=_positive_float, metavar="X",
-                   help="relative tolerance of dop853 (dimensionless, > 0)")
+                   help="relative tolerance of dop853 / gbs (dimensionless, > 0)")
     g.add_argument("--atol", type=_atol, metavar="X",
                    help="absolute tolerance of dop853 (in the state's units, > 0), or 'scaled': "
                         "rtol times each state block's size at t0 (R, Pi1, Pi2, Gamma, P)")

@@ -143,6 +143,10 @@ def _rat(rnd: random.Random, lo: int = -9, hi: int = 9) -> sp.Rational:
     return sp.Rational(rnd.randint(lo, hi), rnd.randint(1, 7))
 
 
+def _nonzero(rnd: random.Random) -> sp.Rational:
+    return sp.Rational(rnd.choice((-1, 1)) * rnd.randint(1, 9), rnd.randint(1, 7))
+
+
 def rational_state(rnd: random.Random, so3: bool) -> dict[sp.Symbol, sp.Expr]:
     """A rational state: R a rational rotation (``so3``) or any rational matrix; |Gamma|
     rational (Pythagorean quadruple times a random rational, at least 5 units)."""
@@ -288,7 +292,7 @@ def program_derivatives(order: int, points: int = 2, directions: int = 2, seed: 
         base = {**z0, **par}
         vals = run_program(prog.statements, base)
         for _ in range(directions):
-            dirv = {a: _rat(rnd) for a in CONFIG_SLOTS}
+            dirv = {a: _nonzero(rnd) for a in CONFIG_SLOTS}
             moved = dict(base)
             for a in CONFIG_SLOTS:
                 moved[s.Z[a]] = base[s.Z[a]] + _T * dirv[a]
