@@ -220,9 +220,12 @@ def run(setup: bc.Setup, hy: Any, quick: bool, png: Path | None) -> dict[str, An
     # ---- sweeps (work-precision)
     sweeps: dict[str, list[dict[str, Any]]] = {}
     tols = [1e-6, 1e-8, 1e-10, 1e-12] if quick else [1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11,
-                                                      1e-12, 1e-13, 1e-14, 1e-15]
+                                                      1e-12, 1e-13, 1e-14, 1e-15, 1e-16, 3e-17]
     bc.log("section 2: f2bp dop853 sweep")
     sweeps["f2bp dop853"] = [R.f2bp("dop853", rtol=t, atol=t) for t in tols]
+    bc.log("section 2: f2bp gbs (Romberg extrapolation) sweep")
+    gtols = [1e-8, 1e-12] if quick else [1e-8, 1e-10, 1e-12, 1e-13, 1e-14, 1e-15, 1e-16]
+    sweeps["f2bp gbs"] = [R.f2bp("gbs", rtol=t, atol=t) for t in gtols]
     spo = [100, 400] if quick else [250, 500, 1000, 2000, 4000, 8000]
     bc.log("section 2: f2bp splitting (order 4) sweep")
     sweeps["f2bp splitting-4"] = [R.f2bp("splitting", repeat=1, h=setup.period / k,
@@ -306,6 +309,11 @@ def cold_starts(setup: bc.Setup, hy: Any, quick: bool) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="f2bp-bench-cold-") as tmp:
         tmp = Path(tmp)
         env = dict(os.environ)
+        # as installed packages are used: byte-compiled modules (this environment sets
+        # PYTHONDONTWRITEBYTECODE and the editable install ships no .pyc: keep them in a
+        # private cache, filled by the warm-up below); the same environment for every tool
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
         job = {"orbits": setup.orbits,
                "opo": int(round((setup.t_eval.size - 1) / setup.orbits)), "tol": 1e-12}
         (tmp / "f2bp.json").write_text(json.dumps(job))
@@ -321,7 +329,7 @@ def cold_starts(setup: bc.Setup, hy: Any, quick: bool) -> dict[str, Any]:
             r = _subprocess("f2bp", str(tmp / "f2bp.json"), env_f)
             out["f2bp, compile included (empty F2BP_SYM_CACHE)"] = r
             bc.log(f"  f2bp compile-included: {r['wall']:.2f} s")
-        runs = [_subprocess("f2bp", str(tmp / "f2bp.json"), env_f) for _ in range(2)]
+        runs = [_subprocess("f2bp", str(tmp / "f2bp.json"), env_f) for _ in range(3)]
         out["f2bp, cached library"] = min(runs, key=lambda r: r["wall"])
         bc.log(f"  f2bp cached: {out['f2bp, cached library']['wall']:.2f} s")
         if hy is not None:
@@ -346,7 +354,8 @@ def cold_starts(setup: bc.Setup, hy: Any, quick: bool) -> dict[str, Any]:
                 for task, what in (("heyoka-json", "equations from the JSON via SymPy"),
                                    ("heyoka-pickle", "pickled heyoka ODE system"),
                                    ("heyoka-pickle-ta", "pickled taylor_adaptive (compiled)")):
-                    r = _subprocess(task, str(jf), env)
+                    r = min((_subprocess(task, str(jf), env) for _ in range(3)),
+                            key=lambda x: x["wall"])  # best of 3, as for f2bp
                     key = f"heyoka scaled tol={tol:.3g}, {what}"
                     out[key] = r
                     bc.log(f"  {key}: {r['wall']:.2f} s")
@@ -369,6 +378,7 @@ def work_precision_plot(sweeps: dict[str, list[dict[str, Any]]], png: Path, setu
         return None
     styles = {
         "f2bp dop853": ("C0", "o-"),
+        "f2bp gbs": ("C8", "d-"),
         "f2bp splitting-4": ("C2", "s-"),
         "f2bp rk4": ("C4", "v-"),
         "solve_ivp DOP853 (C RHS)": ("C1", "^-"),

@@ -48,10 +48,12 @@ def _targets(R: dict[str, Any]) -> str:
         nat = r1.get("native")
         if h is not None:
             ratio = _ns(c, n) / _ns(h, n)
-            lim = (f"Generated C: {c.get('c_ops', '?')} ops per state (SymPy CSE of expanded "
-                   f"polynomials), scalar code (portable flags, no `-march`: SSE2, one state at "
-                   f"a time); heyoka: {h['ops']['total']} ops in its decomposition, JIT for "
-                   f"this CPU, {r1['heyoka'].get('simd', '?')} states per SIMD lane group.")
+            lim = (f"Generated C: {c.get('c_ops', '?')} ops per state (the order-2 potential "
+                   f"program and zdot = B(z) grad H, one SymPy CSE), scalar code (portable "
+                   f"flags, no `-march`: SSE2, one state at a time); heyoka (given the same "
+                   f"program statement by statement): {h['ops']['total']} ops in its "
+                   f"decomposition, JIT for this CPU, {r1['heyoka'].get('simd', '?')} "
+                   f"states per SIMD lane group.")
             if nat:
                 lim += (f" With `F2BP_SYM_CFLAGS=-march=native` the C batch costs "
                         f"{nat['batch_best'] / nat['n'] * 1e9:.0f} ns/state vs "
@@ -96,7 +98,8 @@ def _targets(R: dict[str, Any]) -> str:
                      f"{fmt(f['wall'])} s vs {fmt(sn['wall'])} s: {ratio:.0f}x (vs solve_ivp "
                      f"with the C RHS: {ratio_c:.0f}x)", _yes(ratio >= 100),
                      f"solve_ivp pays {sn['wall'] / sn['nfev'] * 1e6:.0f} us per NumPy RHS call "
-                     f"(NumPy scalar overhead on ~4300 operations) plus its Python step loop; "
+                     f"(NumPy overhead on ~{R['rhs']['rows'][0].get('c_ops') or '?'} "
+                     f"operations) plus its Python step loop; "
                      f"with the C RHS (~{sc['wall'] / sc['nfev'] * 1e6:.0f} us per RHS "
                      f"evaluation incl. its step overhead) the Python loop is what is left."])
         f_att = f["nsteps"]
@@ -125,6 +128,27 @@ def _targets(R: dict[str, Any]) -> str:
                      f"{tot:.0f} s ({r3['derive']['source'].split(':')[0]})",
                      _yes(tot < 120),
                      _derive_limit(r3)])
+    r5 = R.get("orders")
+    if r5:
+        by = {r["order"]: r for r in r5["rows"]}
+        if 2 in by and 4 in by:
+            q = by[4]["rhs_ns_per_state"] / by[2]["rhs_ns_per_state"]
+            rows.append(["order-4 RHS costs at most 10x order 2 per evaluation (issue 5)",
+                         f"order 4 {by[4]['rhs_ns_per_state']:.0f} ns vs order 2 "
+                         f"{by[2]['rhs_ns_per_state']:.0f} ns per state: {q:.1f}x "
+                         f"({by[4]['ops'].get('f2bp_o4_rhs')} vs "
+                         f"{by[2]['ops'].get('f2bp_o2_rhs')} operations)", _yes(q <= 10),
+                         "The potential program grows with the number of multi-index pairs "
+                         "(section 5), not with the fully expanded polynomial."])
+        top = max(by)
+        g = by[top]["export_s"] + by[top]["render_s"]
+        rows.append(["order 6 generates in under 10 minutes on 2 cores (issue 5)",
+                     f"order {top}: export {by[top]['export_s']:.1f} s + render "
+                     f"{by[top]['render_s']:.1f} s = {g:.1f} s; C compile "
+                     f"{by[top]['compile_s']:.1f} s", _yes(g < 600) if top >= 6 else "n/a",
+                     "CSE of the largest function (the jacobian, with the Hessian program) "
+                     "dominates rendering; the compile time of the big straight-line C "
+                     "functions is paid once per machine (library cache)."])
     if not rows:
         return ""
     return "## Targets\n\n" + _table(["target", "measured (this run)", "met", "what limits it"],
@@ -159,7 +183,7 @@ def _hy_points(r2: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def _setting(name: str, r: dict[str, Any], period: float) -> str:
-    if "dop853" in name or "DOP853" in name:
+    if "dop853" in name or "DOP853" in name or "gbs" in name:
         return f"rtol=atol={_tol(r['rtol'])}"
     if "heyoka" in r.get("method", ""):
         return f"tol={_tol(r['tol'])}" + (", high_accuracy" if r.get("high_accuracy") else "")
@@ -206,50 +230,18 @@ def _equal_accuracy_row(r2: dict[str, Any]) -> list[str]:
                          f"{fmt(f_lvl['wall'])} s vs heyoka's fastest run at least as accurate "
                          f"({hl['method']} {_setting('', hl, 0)}) {fmt(hl['wall'])} s: "
                          f"f2bp/heyoka = {f_lvl['wall'] / hl['wall']:.2f}")
-    dops = [r for r in r2["sweeps"]["f2bp dop853"] if "err" in r]
-    floor = min(dops, key=lambda r: r["err"])
-    lim = (f"dop853's error stops falling at {fmt(floor['err'])} (rtol {_tol(floor['rtol'])}, "
-           f"{floor['nsteps']} steps); it is a shift along the trajectory "
-           f"({fmt(floor['time_shift'])} s; {fmt(floor['err_without_time_shift'])} remains "
-           f"after removing it).")
-    dg = r2.get("diag", {})
-    if dg.get("ld_dop853"):
-        a, b = dg["ld_dop853"]
-        lim += (f" The same DOP853 steps in long double with a long-double RHS give "
-                f"{fmt(a['err'])} with the Butcher tableau rounded to double and "
-                f"{fmt(b['err'])} with it in long double")
-        if b["err"] < 0.5 * a["err"]:
-            lim += (": most of the floor is the rounding of DOP853's coefficients to double "
-                    "(sum(b) - 1 = "
-                    f"{fmt(dg.get('sum_b_minus_1', {}).get('double', float('nan')))} "
-                    "instead of 0), which every DOP853 with double coefficients shares; the "
-                    "double arithmetic and the C RHS are not what limits it.")
-        else:
-            lim += ": the tableau's rounding is not what limits this run."
-        if dg.get("hilo"):
-            pl, hl = dg["hilo"]
-            lim += (f" In double arithmetic with each coefficient as a hi + lo pair the error "
-                    f"falls from {fmt(pl['err'])} to {fmt(hl['err'])} (fixed steps, "
-                    f"{pl['what'].split(', ')[2]}).")
-    acc = dg.get("rhs_accuracy", {})
-    if acc:
-        worst = max(v["c"] / max(v["heyoka"], 1e-300) for v in acc.values())
-        lim += (f" The C RHS is as accurate as heyoka's double cfunc (worst block ratio "
-                f"{worst:.1f}).")
-    if dg.get("restart"):
-        re_err = dg["restart"]["err"]
-        lim += (f" Restarting at t = 0 every orbit gives {fmt(re_err)}: round-off in the time "
-                + ("variable is not the cause." if re_err >= 0.5 * floor["err"]
-                   else "variable contributes."))
-    sp = r2["sweeps"].get("f2bp splitting-4", [])
-    if sp:
-        b = min(sp, key=lambda r: r.get("err", 1))
-        lim += (f" The order-4 splitting reaches {fmt(b['err'])} at "
-                f"h=T/{r2['period'] / b['h']:.0f} in {fmt(b['wall'])} s")
-        if dg.get("splitting"):
-            lim += (f" and {fmt(dg['splitting']['err'])} at "
-                    f"h=T/{dg['splitting']['per_orbit']} ({fmt(dg['splitting']['wall'])} s)")
-        lim += "."
+    parts = []
+    for name in ("f2bp dop853", "f2bp gbs"):
+        rs = [r for r in r2["sweeps"].get(name, []) if "err" in r]
+        if rs:
+            b = min(rs, key=lambda r: r["err"])
+            parts.append(f"{name[5:]} reaches {fmt(b['err'])} at rtol {_tol(b['rtol'])} "
+                         f"({b['nsteps']} steps, {fmt(b['wall'])} s)")
+    lim = ("; ".join(parts) + ". Below ~1e-11 the final-state error is a random walk of "
+           "round-off over the steps (mostly a shift along the orbit), so methods that take "
+           "fewer steps get further: dop853 uses compensated (hi + lo) coefficients and "
+           "compensated sums below rtol 1e-13; gbs (Gragg-Bulirsch-Stoer, Romberg sequence) "
+           "takes ~2x fewer steps at the same tolerance. Diagnostics in section 2.")
     return [target, measured, _yes(met), lim]
 
 
@@ -461,7 +453,7 @@ def _diag(r2: dict[str, Any]) -> str:
     for r in dg.get("ld_dop853", []) + dg.get("hilo", []):
         rows.append([r["what"], fmt(r["wall"]), fmt(r.get("err")), fmt(r.get("time_shift")),
                      fmt(r.get("err_without_time_shift"))])
-    txt = ("### Why dop853 stops at ~1e-10 over this run (diagnostics)\n\n"
+    txt = ("### dop853 accuracy diagnostics\n\n"
            + _table(["experiment", "wall (s)", "final-state error", "best time shift (s)",
                      "error after removing it"], rows))
     acc = dg.get("rhs_accuracy")
@@ -483,11 +475,9 @@ def _diag(r2: dict[str, Any]) -> str:
                 f"({ch['orbits']} orbits, h = T/{ch['per_orbit']}) once in one call and once "
                 f"stopped every {ch['chunk']} steps by the step budget gives final states that "
                 f"differ by " + ", ".join(f"{k} {fmt(v)}" for k, v in ch["diff"].items())
-                + " (dop853 at rtol 1e-12 in the same test). `simulate` sizes its budgets by "
-                  "wall-clock time, so "
-                  "splitting and rk4 results can change from run to run at this level (a "
-                  "resumed stepper re-divides the rest of the output interval); the splitting "
-                  "rows near 1e-10 above may be affected.\n")
+                + " (dop853 at rtol 1e-12 in the same test). The step grid of an output "
+                  "interval is fixed when the interval starts, so a resumed stepper takes the "
+                  "same steps: these differences should be exactly 0.\n")
     if "tableau_error" in dg:
         txt += f"\nTableau experiment skipped: {dg['tableau_error']}\n"
     return txt + "\n"
@@ -579,6 +569,32 @@ def _ensemble(r4: dict[str, Any]) -> str:
               "section 2).\n\n")
 
 
+def _orders(r5: dict[str, Any]) -> str:
+    rows = []
+    base = r5["rows"][0]
+    for r in r5["rows"]:
+        o = r["order"]
+        ops = r["ops"]
+        rows.append([o, ops.get(f"f2bp_o{o}_rhs"), ops.get(f"f2bp_o{o}_jacobian"),
+                     ops.get(f"f2bp_o{o}_potential"), r["direct_terms"],
+                     f"{r['rhs_ns_per_state']:.0f}",
+                     f"{r['rhs_ns_per_state'] / base['rhs_ns_per_state']:.2f}",
+                     f"{r['export_s']:.1f}", f"{r['render_s']:.1f}", f"{r['compile_s']:.1f}",
+                     r["c_lines"], "yes" if r["identical"] else "**no**"])
+    return ("## 5. Cost and generation time against the order of the mutual potential\n\n"
+            f"Batched C RHS over {r5['n_states']} random Didymos-like states (order-N "
+            "parameters: the scenario's homogeneous ellipsoids), best of repeats; export = "
+            "potential program + JSON, render = CSE and printing of all six functions (C and "
+            "NumPy), compile = `" + (r5["rows"][0].get("compile_cmd") or "") + "` of the "
+            "order's C file alone. 'direct terms' counts the terms of a direct double sum over "
+            "the multi-index pairs of the expansion (each an R-polynomial of degree |b| times "
+            "the integrals; it grows roughly like N^12): what a generator that expands the "
+            "potential fully would print.\n\n"
+            + _table(["order", "rhs ops", "jacobian ops", "potential ops", "direct terms",
+                      "RHS ns/state", "vs order 2", "export (s)", "render (s)", "compile (s)",
+                      "C lines", "identical to generated/"], rows) + "\n")
+
+
 def render(R: dict[str, Any]) -> str:
     parts = [
         "# f2bp-sym benchmarks\n\n",
@@ -599,4 +615,6 @@ def render(R: dict[str, Any]) -> str:
         parts.append(_derive(R["derive"]))
     if R.get("ensemble"):
         parts.append(_ensemble(R["ensemble"]))
+    if R.get("orders"):
+        parts.append(_orders(R["orders"]))
     return "".join(parts)

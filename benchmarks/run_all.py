@@ -4,7 +4,8 @@
 Sections: 1. RHS cost per state (f2bp C, f2bp NumPy, sympy.lambdify, heyoka cfunc);
 2. the Didymos scenario over 100 orbits (f2bp dop853 vs solve_ivp DOP853 vs heyoka, accuracy
 against a long-double reference, work-precision plot, cold starts); 3. `make derive`, code
-generation, C compile time, operation counts; 4. ensemble throughput.  heyoka is optional:
+generation, C compile time, operation counts; 4. ensemble throughput; 5. RHS cost, generation
+and compile time against the order of the mutual potential.  heyoka is optional:
 without it every non-heyoka row still runs.  ``--quick`` is a small smoke run (seconds).
 """
 
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
                          "of the derivation, else run")
     ap.add_argument("--no-native", action="store_true",
                     help="skip the -march=native diagnostic build of the C RHS")
-    ap.add_argument("--sections", default="1234", help="which sections to run, e.g. 12")
+    ap.add_argument("--sections", default="12345", help="which sections to run, e.g. 12")
     a = ap.parse_args(argv)
 
     t_start = time.perf_counter()
@@ -109,10 +110,21 @@ def main(argv: list[str] | None = None) -> int:
             return bench_ensemble.run(setup, hy, 20, 2, 0, 4)
         return bench_ensemble.run(setup, hy, 1000, 10, 1, 40)
 
+    def s5():
+        import tomllib
+
+        import bench_orders
+
+        cfg = tomllib.loads((bc.ROOT / "pyproject.toml").read_text())
+        orders = list(cfg["tool"]["f2bp-sym"]["orders"])
+        return bench_orders.run(orders[:2] if a.quick else orders,
+                                2_000 if a.quick else 20_000, a.quick)
+
     section("1rhs", "1 (RHS cost)", s1)
     section("2integrate", "2 (Didymos integration)", s2)
     section("4ensemble", "4 (ensemble)", s4)
     section("3derive", "3 (derive, codegen, compile)", s3)
+    section("5orders", "5 (cost and generation time vs order)", s5)
 
     R["load_end"] = bc.load_average()
     R["total_s"] = time.perf_counter() - t_start
