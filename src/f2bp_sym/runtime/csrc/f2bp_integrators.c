@@ -48,6 +48,21 @@ static double norm3(const double *v)
 }
 
 /* 1 when the stop condition on the separation |y[sep_index..+2]| < min_sep holds */
+/* A per-component absolute tolerance (NULL: none) must be finite and non-negative. */
+static int valid_atol(const double *atol_vec, int n)
+{
+    int j;
+    if (atol_vec == NULL) {
+        return 1;
+    }
+    for (j = 0; j < n; ++j) {
+        if (!(atol_vec[j] >= 0.0) || !isfinite(atol_vec[j])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static int below_floor(const double *y, const f2bp_options *opt)
 {
     if (opt->sep_index < 0 || !(opt->min_sep > 0.0)) {
@@ -468,13 +483,9 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
-    if (atol_vec != NULL) {
-        for (j = 0; j < n; ++j) {
-            if (!(atol_vec[j] >= 0.0) || !isfinite(atol_vec[j])) {
-                status = F2BP_STATUS_BAD_INPUT;
-                goto done;
-            }
-        }
+    if (!valid_atol(atol_vec, n)) {
+        status = F2BP_STATUS_BAD_INPUT;
+        goto done;
     }
     if (work[DW_STARTED] == 0.0) {
         f(y, p, k);
@@ -1767,13 +1778,9 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
-    if (atol_vec != NULL) {
-        for (c = 0; c < n; ++c) {
-            if (!(atol_vec[c] >= 0.0) || !isfinite(atol_vec[c])) {
-                status = F2BP_STATUS_BAD_INPUT;
-                goto done;
-            }
-        }
+    if (!valid_atol(atol_vec, n)) {
+        status = F2BP_STATUS_BAD_INPUT;
+        goto done;
     }
     if (work[GW_STARTED] == 0.0) {
         f(y, p, f0);
