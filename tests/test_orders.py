@@ -143,16 +143,14 @@ def test_generated_potential_converges_to_the_pairwise_sum():
         eV.append(abs(pot[0] - ex.V) / abs(ex.V))
         eF.append(np.linalg.norm(pot[1:4] - ex.dV_dGamma) / np.linalg.norm(ex.dV_dGamma))
         tq = pot[16:19]  # {Pi2, V}: torque on body 2 in its frame
-        ref = ex.torque2 if hasattr(ex, "torque2") else None
-        if ref is not None:
-            eT.append(np.linalg.norm(tq - ref) / np.linalg.norm(ref))
+        eT.append(np.linalg.norm(tq - ex.torque2) / np.linalg.norm(ex.torque2))
     # two orders up, the error must have dropped (odd/even steps can stall individually)
     for k in range(len(ORDERS) - 2):
         assert eV[k + 2] < eV[k], eV
         assert eF[k + 2] < eF[k], eF
     # far-field size: error ~ (r_max/|Gamma|)^(N+1); at order 6 below 1e-4
     assert eV[-1] < 1e-4 and eF[-1] < 1e-3, (eV, eF)
-    for k in range(len(eT) - 2):
+    for k in range(len(ORDERS) - 2):
         assert eT[k + 2] < eT[k], eT
 
 
