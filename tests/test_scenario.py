@@ -4,7 +4,9 @@ the error messages."""
 from __future__ import annotations
 
 import math
+import shutil
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -555,3 +557,91 @@ def test_ellipsoid_integrals_match_shapes_module():
     for n in range(7):
         for ijk, val in ellipsoid_integrals(7.0, (3.0, 2.0, 1.5), n).items():
             assert val == pytest.approx(ref[ijk], rel=1e-13, abs=1e-300), ijk
+
+
+# ------------------------------------------------------------------------------ polyhedral bodies
+TOP_SHAPE = (Path(__file__).resolve().parents[1] / "src" / "f2bp_sym" / "data" / "shapes"
+             / "top_shape.obj")
+
+
+def _shape_scenario(tmp_path, body1: str, order: int = 4, extra: str = "") -> Path:
+    """A scenario file in tmp_path whose body 1 is given by ``body1`` (the shipped top shape
+    is copied next to it as top.obj, so relative paths resolve against the file)."""
+    shutil.copy(TOP_SHAPE, tmp_path / "top.obj")
+    text = textwrap.dedent(f"""
+        order = {order}
+        [body1]
+        {body1}
+        period_hours = 2.26
+        [body2]
+        semi_axes = [87.4, 85.9, 57.3]
+        density = 2400.0
+        spin = "synchronous"
+        [attitude]
+        locked = true
+        {ORBIT_CIRC}
+        {TIME}
+        {extra}
+    """)
+    path = tmp_path / "poly.toml"
+    path.write_text(text)
+    return path
+
+
+def test_shape_gives_polyhedron_mass_inertia_and_integrals(tmp_path):
+    import f2bp_sym as fb
+
+    sc = load_scenario(_shape_scenario(tmp_path, 'shape = "top.obj"\ndensity = 2100.0'))
+    T = fb.inertia_integrals(obj=TOP_SHAPE, density=2100.0, order=4)
+    assert sc.body1.inertia_from == "polyhedron"
+    assert sc.body1.mass == pytest.approx(T.mass, rel=1e-12)
+    np.testing.assert_allclose(sc.body1.inertia, T.I, rtol=1e-12)
+    p = sc.params()
+    ref = fb.Params.from_integrals(G=sc.G, T1=T, T2=fb.inertia_integrals(
+        ellipsoid=(87.4, 85.9, 57.3), mass=sc.body2.mass, order=4), order=4)
+    np.testing.assert_allclose(p.vector, ref.vector, rtol=1e-12, atol=1e-30)
+    # the bounding sphere of the mesh sets the collision distance
+    v = np.array([[float(x) for x in line.split()[1:4]] for line in TOP_SHAPE.read_text()
+                  .splitlines() if line.startswith("v ")])
+    r = np.max(np.linalg.norm(v - T.com, axis=1))
+    assert sc.min_separation == pytest.approx(r + 87.4)
+    sol = fb.simulate(*sc.build()[:3], **sc.build()[3])
+    assert sol.status == "success" and sol.diagnostics["energy_rel_drift"] < 1e-10
+
+
+def test_shape_with_system_mass_splits_by_volume(tmp_path):
+    path = _shape_scenario(tmp_path, 'shape = "top.obj"', extra="[system]\nmass = 5.4e11")
+    text = path.read_text().replace("density = 2400.0\n", "")
+    path.write_text(text)
+    sc = load_scenario(path)
+    assert sc.body1.mass + sc.body2.mass == pytest.approx(5.4e11)
+    assert sc.body1.mass / sc.body1.volume == pytest.approx(sc.body2.mass / sc.body2.volume)
+
+
+@pytest.mark.parametrize("body1, words", [
+    ('shape = "top.obj"\nradius = 300.0\nmass = 5e11', ["body1.radius", "body1.shape"]),
+    ('shape = "missing.obj"\nmass = 5e11', ["body1.shape", "missing.obj", "no such file"]),
+    ('shape = 3\nmass = 5e11', ["body1.shape", "path"]),
+    ('shape = "open.obj"\nmass = 5e11', ["body1.shape", "open.obj"]),
+    ('shape = "flipped.obj"\nmass = 5e11', ["body1.shape", "flipped.obj", "facet"]),
+])
+def test_bad_shapes_name_the_field(tmp_path, body1, words):
+    tet = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+    (tmp_path / "open.obj").write_text(tet + "f 1 3 2\nf 1 2 4\n")
+    (tmp_path / "flipped.obj").write_text(tet + "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 4 3\n")
+    with pytest.raises(F2BPInputError) as exc:
+        load_scenario(_shape_scenario(tmp_path, body1))
+    for w in words:
+        assert w in str(exc.value), str(exc.value)
+
+
+def test_didymos_shape_folder(tmp_path, didymos_dir):
+    sc = load_scenario(_shape_scenario(tmp_path, f'shape = "{didymos_dir}"\ndensity = 2170.0',
+                                       order=2))
+    assert sc.body1.shape is not None and len(sc.body1.shape.facets) == 1996
+    assert sc.body1.volume == pytest.approx(2.485e8, rel=2e-3)
+
+
+def test_scenario_default_atol_is_a_number():
+    sc = scen(BODIES, ORBIT_CIRC, TIME)
+    assert sc.simulate_kwargs()["atol"] == 1e-12

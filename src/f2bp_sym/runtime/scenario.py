@@ -26,6 +26,7 @@ File format (every table and key; ``?`` = optional, with its default)
     description = "..."         # ? ""
     order = 2                   # ? 2: order N of the mutual-potential expansion; N >= 3 uses
                                 #   the inertia integrals of homogeneous ellipsoids (semi_axes)
+                                #   or polyhedra (shape)
 
     [units]                     # ? SI. All dimensional numbers in the file are in these units,
     length = "m"                #   and the simulation runs in them: "m" | "km" | metres per unit
@@ -43,6 +44,11 @@ File format (every table and key; ``?`` = optional, with its default)
     density = 2400.0            #   (mass per length unit^3)
     semi_axes = [a, b, c]       # ? ellipsoid semi-axes along the body x, y, z axes
     radius = 380.0              # ? sphere: semi_axes = [r, r, r]
+    shape = "model.obj"         # ? homogeneous polyhedron instead: a closed triangle-mesh OBJ
+                                #   file, or a folder with the vertex/facet CSV pair of the
+                                #   Didymos model (paths relative to the scenario file); its
+                                #   inertia tensor and integrals, about its centre of mass, in
+                                #   the mesh's axes (a shifted mesh is reported, never rotated)
     inertia = "ellipsoid"       # ? "ellipsoid" (default when semi-axes are given):
                                 #   I = m/5 diag(b^2+c^2, a^2+c^2, a^2+b^2) (homogeneous);
                                 #   or [A, B, C] principal moments; or a symmetric 3x3 (rows)
@@ -171,8 +177,8 @@ _TOP_KEYS = {"name", "description", "order", "units", "system", "body1", "body2"
 _TABLE_KEYS = {
     "units": {"length", "mass", "time", "G"},
     "system": {"mass"},
-    "body": {"name", "mass", "density", "semi_axes", "radius", "inertia", "spin", "period_hours",
-             "spin_axis"},
+    "body": {"name", "mass", "density", "semi_axes", "radius", "shape", "inertia", "spin",
+             "period_hours", "spin_axis"},
     "attitude": {"matrix", "quaternion", "euler313_deg", "euler123_deg", "locked", "offset_deg"},
     "time": {"duration", "unit", "outputs_per_orbit", "n_outputs", "output_step"},
     "integrator": {"method", "rtol", "atol", "h", "steps_per_orbit", "backend",
@@ -346,6 +352,24 @@ def circular_speed(G: float, m1: float, m2: float, I1, I2_in_body1, u, r: float,
 # --------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
+class Shape:
+    """A homogeneous polyhedral body model read from ``shape = ...``."""
+
+    path: str
+    vertices: np.ndarray = field(repr=False)
+    facets: np.ndarray = field(repr=False)
+    volume: float
+    radius: float  # largest vertex distance from the centre of mass
+
+    def integrals(self, mass: float, order: int):
+        """Inertia integrals up to ``order`` (exact, tetrahedra) about the centre of mass."""
+        from .shapes import polyhedron_integrals  # noqa: PLC0415 (lazy: import time)
+
+        return polyhedron_integrals(self.vertices, self.facets, order=order, mass=mass,
+                                    name=self.path)
+
+
+@dataclass(frozen=True)
 class Body:
     """One body, in scenario units."""
 
@@ -355,11 +379,14 @@ class Body:
     semi_axes: tuple[float, float, float] | None
     density: float | None
     omega: np.ndarray  # (3,) angular velocity in the body's own frame
-    inertia_from: str  # "ellipsoid" | "principal" | "matrix"
+    inertia_from: str  # "ellipsoid" | "principal" | "matrix" | "polyhedron"
     spin_from: str  # "vector" | "period" | "synchronous"
+    shape: Shape | None = None  # polyhedral model (``shape = ...`` in the file)
 
     @property
     def volume(self) -> float | None:
+        if self.shape is not None:
+            return self.shape.volume
         if self.semi_axes is None:
             return None
         a, b, c = self.semi_axes
@@ -367,6 +394,8 @@ class Body:
 
     @property
     def bounding_radius(self) -> float | None:
+        if self.shape is not None:
+            return self.shape.radius
         return None if self.semi_axes is None else max(self.semi_axes)
 
 
@@ -419,11 +448,20 @@ class Scenario:
         dicts ``{(i, j, k): T_ijk}`` in the parameter-vector order."""
         out = []
         for key, body in (("body1", self.body1), ("body2", self.body2)):
+            T: dict = {}
+            if body.shape is not None:
+                from .params import integral_indices  # noqa: PLC0415
+
+                Ti = body.shape.integrals(body.mass, self.order)
+                for n in range(3, self.order + 1):
+                    for e in integral_indices(n):
+                        T[e] = float(Ti[e])
+                out.append(T)
+                continue
             if body.semi_axes is None:
                 raise F2BPInputError(
                     f"{self.source}: order = {self.order} needs the shape of {key} "
-                    f"(semi_axes or radius) for its inertia integrals of degree >= 3")
-            T: dict = {}
+                    f"(semi_axes, radius or shape) for its inertia integrals of degree >= 3")
             for n in range(3, self.order + 1):
                 T.update(ellipsoid_integrals(body.mass, body.semi_axes, n))
             out.append(T)
@@ -490,6 +528,11 @@ class Scenario:
         for key, b in (("body1", self.body1), ("body2", self.body2)):
             lines.append(f"{key:<11} {b.name}")
             lines.append(f"  mass      {b.mass:.10g} {M}")
+            if b.shape is not None:
+                d = 2.0 * (3.0 * b.shape.volume / (4.0 * math.pi)) ** (1.0 / 3.0)
+                lines.append(f"  shape     {b.shape.path}: {len(b.shape.vertices)} vertices, "
+                             f"{len(b.shape.facets)} facets (volume-equivalent diameter "
+                             f"{d:.6g} {L}, density {b.mass / b.volume:.6g} {M}/{L}^3)")
             if b.semi_axes is not None:
                 sa = ", ".join(f"{v:.6g}" for v in b.semi_axes)
                 d = 2.0 * (b.semi_axes[0] * b.semi_axes[1] * b.semi_axes[2]) ** (1.0 / 3.0)
@@ -849,7 +892,8 @@ class _Builder:
             bodies[key] = Body(name=b["name"], mass=b["mass"], inertia=inertia[key][0],
                                semi_axes=b["semi_axes"], density=b["density"],
                                omega=np.asarray(omegas[key][1], float),
-                               inertia_from=inertia[key][1], spin_from=omegas[key][0])
+                               inertia_from=inertia[key][1], spin_from=omegas[key][0],
+                               shape=b["shape"])
 
         # time grid
         duration, t_eval = self.time_grid(period, T)
@@ -900,8 +944,10 @@ class _Builder:
     def shape_and_mass(self, bt: dict, key: str) -> dict:
         bname = self.string(bt, key, "name", key)
         semi = None
-        if "semi_axes" in bt and "radius" in bt:
-            raise self.err(f"give only one of {key}.semi_axes and {key}.radius")
+        given = [k for k in ("semi_axes", "radius", "shape") if k in bt]
+        if len(given) > 1:
+            raise self.err(f"give only one of {key}.{given[0]} and {key}.{given[1]}")
+        shape = self.shape(bt, key) if "shape" in bt else None
         if "semi_axes" in bt:
             semi = self.vector(bt, key, "semi_axes")
             if not np.all(semi > 0):
@@ -914,12 +960,52 @@ class _Builder:
         density = self.number(bt, key, "density", positive=True)
         if mass is not None and density is not None:
             raise self.err(f"give only one of {key}.mass and {key}.density")
+        volume = shape.volume if shape is not None else (
+            None if semi is None else 4.0 / 3.0 * math.pi * semi[0] * semi[1] * semi[2])
         if density is not None:
-            if semi is None:
-                raise self.err(f"{key}.density needs {key}.semi_axes or {key}.radius")
-            a, b, c = semi
-            mass = 4.0 / 3.0 * math.pi * a * b * c * density
-        return {"name": bname, "mass": mass, "density": density, "semi_axes": semi}
+            if volume is None:
+                raise self.err(f"{key}.density needs {key}.semi_axes, {key}.radius or "
+                               f"{key}.shape")
+            mass = volume * density
+        return {"name": bname, "mass": mass, "density": density, "semi_axes": semi,
+                "shape": shape, "volume": volume}
+
+    def shape(self, bt: dict, key: str) -> Shape:
+        """Read and validate ``key.shape``: an OBJ file or a Didymos-style CSV folder."""
+        from . import mesh  # noqa: PLC0415 (lazy: import time)
+
+        spec = bt["shape"]
+        if not isinstance(spec, str) or not spec:
+            raise self.err(f"{key}.shape must be a path (OBJ file or CSV folder), got {spec!r}")
+        path = Path(spec).expanduser()
+        if not path.is_absolute():
+            src = Path(self.source.split(" (shipped: ")[-1].rstrip(")"))
+            base = src.parent if src.suffix == ".toml" else Path.cwd()
+            path = base / path
+        try:
+            if path.is_dir():
+                v, f = mesh.read_didymos(path)
+            elif path.is_file():
+                v, f = mesh.read_obj(path)
+            else:
+                raise self.err(f"{key}.shape = {spec!r}: no such file or folder ({path})")
+            v, f = mesh.validate_mesh(v, f, name=f"{key}.shape {spec}")
+        except F2BPInputError as exc:
+            if str(exc).startswith(self.source):
+                raise
+            raise self.err(f"{key}.shape = {spec!r}: {exc}") from None
+        except (OSError, ValueError) as exc:
+            raise self.err(f"{key}.shape = {spec!r}: {exc}") from None
+        vol = float(mesh.mesh_volume(v, f))
+        import warnings  # noqa: PLC0415
+
+        from .shapes import polyhedron_integrals  # noqa: PLC0415
+
+        with warnings.catch_warnings():  # the shift is reported when the integrals are made
+            warnings.simplefilter("ignore")
+            com = polyhedron_integrals(v, f, order=2, mass=1.0, name=str(spec)).com
+        radius = float(np.max(np.linalg.norm(v - com, axis=1)))
+        return Shape(path=str(spec), vertices=v, facets=f, volume=vol, radius=radius)
 
     def resolve_masses(self, raw: dict) -> None:
         st = self.table("system", False, _TABLE_KEYS["system"])
@@ -946,25 +1032,30 @@ class _Builder:
             return
         vols = []
         for k in ("body1", "body2"):
-            s = raw[k]["semi_axes"]
-            if s is None:
+            if raw[k]["volume"] is None:
                 raise self.err(f"missing field {k}.mass: with system.mass alone, both bodies "
-                               "need semi_axes (equal densities are assumed)")
-            vols.append(4.0 / 3.0 * math.pi * s[0] * s[1] * s[2])
+                               "need semi_axes, radius or shape (equal densities are assumed)")
+            vols.append(raw[k]["volume"])
         rho = total / sum(vols)
         for k, vol in zip(("body1", "body2"), vols, strict=True):
             raw[k]["mass"] = rho * vol
             raw[k]["density"] = rho
 
     def inertia(self, bt: dict, key: str, b: dict) -> tuple[np.ndarray, str]:
-        spec = bt.get("inertia", "ellipsoid" if b["semi_axes"] is not None else None)
+        default = ("polyhedron" if b["shape"] is not None
+                   else "ellipsoid" if b["semi_axes"] is not None else None)
+        spec = bt.get("inertia", default)
         if spec is None:
             raise self.err(f"missing field {key}.inertia (or {key}.semi_axes / {key}.radius "
-                           "for a homogeneous ellipsoid)")
+                           f"for a homogeneous ellipsoid, or {key}.shape)")
+        if spec == "polyhedron":
+            if b["shape"] is None:
+                raise self.err(f"{key}.inertia = \"polyhedron\" needs {key}.shape")
+            return b["shape"].integrals(b["mass"], 2).I, "polyhedron"
         if isinstance(spec, str):
             if spec != "ellipsoid":
-                raise self.err(f"{key}.inertia = {spec!r}: use \"ellipsoid\", [A, B, C] or a "
-                               "3x3 matrix")
+                raise self.err(f"{key}.inertia = {spec!r}: use \"ellipsoid\", \"polyhedron\", "
+                               "[A, B, C] or a 3x3 matrix")
             if b["semi_axes"] is None:
                 raise self.err(f"{key}.inertia = \"ellipsoid\" needs {key}.semi_axes or "
                                f"{key}.radius")
@@ -1101,7 +1192,7 @@ class _Builder:
             if not np.all(arr > 0):
                 raise self.err(f"integrator.atol must be positive, got {v!r}")
             return tuple(float(x) for x in arr)
-        return self.number(it, "integrator", "atol", positive=True)
+        return self.number(it, "integrator", "atol", 1e-12, positive=True)
 
     def min_separation(self, it: dict, bodies: dict) -> float | None:
         v = it.get("min_separation", "bounding")
@@ -1111,8 +1202,8 @@ class _Builder:
         if v == "bounding":
             if r1 is None or r2 is None:
                 if "min_separation" in it:
-                    raise self.err("integrator.min_separation = \"bounding\" needs semi_axes "
-                                   "(or radius) for both bodies")
+                    raise self.err("integrator.min_separation = \"bounding\" needs semi_axes, "
+                                   "radius or shape for both bodies")
                 return None
             return r1 + r2
         if isinstance(v, bool) or not isinstance(v, int | float):
