@@ -98,11 +98,28 @@ def equations_md(d: DerivedSystem) -> str:
             r"$$ \dot\Gamma = \frac{P}{m} + \Gamma\times\Omega_1,\quad \dot P = P\times\Omega_1 - "
             r"\frac{\partial V}{\partial\Gamma},\quad \Omega_1 = K_1(\Pi_1 - \Gamma\times P),\ "
             r"\Omega_2 = K_2\Pi_2 $$" + "\n",
-            "Full component form of the torque terms {Pi1, V} and {Pi2, V}:\n"]
+            "## The form the code generator uses\n",
+            "For an arbitrary potential V(R, Gamma) (`f2bp_sym.derivation.generic_potential`; "
+            "row `generic_split` of generated/verification.md proves it equal to the expanded "
+            "{z, H} of order 2), with V_{z_a} = dV/dz_a in the state slots a (R row-major 0..8, "
+            "Gamma 15..17) and H_l = dH/dz_l:\n"]
+    from ..derivation.generic_potential import derive_generic
+
+    g = derive_generic()
+    for sym, e in g.gradient_statements:
+        out.append(f"$$ {_tex(sym)} = {_tex(e)} $$\n")
+    out.append("The right-hand side is z'_k = sum_l B_kl H_l with the structure matrix "
+               "B_kl = {z_k, z_l}:\n")
+    for k, z in enumerate(s.Z):
+        out.append(f"$$ \\dot{{{_tex(z)}}} = {_tex(g.rhs[k])} $$\n")
+    out.append("The torque terms {Pi1, V} and {Pi2, V} in the partials of V (the generated "
+               "code evaluates V and its partials of each order with the potential program of "
+               "`f2bp_sym.derivation.potential_program`, stored in "
+               "generated/expressions_oN.json):\n")
     for k in range(3):
-        out.append(f"$$ \\{{\\Pi_{{1,{k}}}, V\\}} = {_tex(d.torque1[k])} $$\n")
+        out.append(f"$$ \\{{\\Pi_{{1,{k}}}, V\\}} = {_tex(g.torque1[k])} $$\n")
     for k in range(3):
-        out.append(f"$$ \\{{\\Pi_{{2,{k}}}, V\\}} = {_tex(d.torque2[k])} $$\n")
+        out.append(f"$$ \\{{\\Pi_{{2,{k}}}, V\\}} = {_tex(g.torque2[k])} $$\n")
     return "\n".join(out)
 
 
