@@ -80,12 +80,6 @@ class Program:
         self._defined[name] = sym
         return sym
 
-    def get(self, name: str) -> sp.Symbol | None:
-        return self._defined.get(name)
-
-    def values(self) -> dict[sp.Symbol, sp.Expr]:
-        return dict(self.statements)
-
 
 class _Builder:
     def __init__(self, order: int, body1: RigidBody, body2: RigidBody) -> None:
@@ -181,13 +175,6 @@ class PotentialProgram:
     value: sp.Symbol  # V
     gradient: dict[int, sp.Symbol]  # state slot -> dV/dz_a
     hessian: dict[tuple[int, int], sp.Symbol]  # (a <= b) -> d2V/dz_a dz_b
-
-    def substitute(self, e: sp.Expr, upto: sp.Symbol | None = None) -> sp.Expr:
-        """``e`` with every program symbol replaced by its expression (inputs only)."""
-        vals: dict[sp.Symbol, sp.Expr] = {}
-        for sym, expr in self.statements:
-            vals[sym] = expr.xreplace(vals)
-        return sp.sympify(e).xreplace(vals)
 
 
 @cache
