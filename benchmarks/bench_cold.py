@@ -35,8 +35,8 @@ def _since() -> float:
 def task_f2bp(job: dict) -> dict:
     t = {}
     import f2bp_sym
-    from f2bp_sym.runtime import backends
-    from f2bp_sym.runtime.scenario import load_scenario
+    from f2bp_sym.runtime.app.scenario import load_scenario
+    from f2bp_sym.runtime.core import backends
 
     t["import"] = _since()
     sc = load_scenario("didymos", overrides={"time.duration": float(job["orbits"]),
@@ -130,7 +130,7 @@ def task_rhs_native(folder: str) -> dict:
     import numpy as np
 
     import f2bp_sym
-    from f2bp_sym.runtime import backends
+    from f2bp_sym.runtime.core import backends
 
     Z = np.load(Path(folder) / "Z.npy")
     p = np.load(Path(folder) / "p.npy")

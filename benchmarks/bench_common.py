@@ -111,7 +111,7 @@ class Setup:
 def didymos(orbits: float, outputs_per_orbit: int = 200) -> Setup:
     """The shipped Didymos scenario over ``orbits`` mutual orbits (its own output grid of
     ``outputs_per_orbit`` outputs per orbit)."""
-    from f2bp_sym.runtime.scenario import load_scenario
+    from f2bp_sym.runtime.app.scenario import load_scenario
 
     sc = load_scenario("didymos", overrides={"time.duration": float(orbits),
                                              "time.outputs_per_orbit": int(outputs_per_orbit)})
@@ -275,7 +275,7 @@ def _mem_total() -> str:
 
 def compiler_info() -> tuple[str, list[str]]:
     """(first line of ``cc --version``, flags the runtime compiles with)."""
-    from f2bp_sym.runtime import cbuild
+    from f2bp_sym.runtime.core import cbuild
 
     cc = cbuild.find_compiler()
     try:

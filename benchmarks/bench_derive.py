@@ -146,7 +146,7 @@ def generation_per_artifact() -> dict[str, Any]:
 
 def compile_times(quick: bool) -> dict[str, Any]:
     """Compile the generated C file (and the integrators) with the runtime's flags."""
-    from f2bp_sym.runtime import cbuild
+    from f2bp_sym.runtime.core import cbuild
 
     cc = cbuild.find_compiler()
     _, flags = bc.compiler_info()

@@ -99,7 +99,7 @@ def chunking(setup: bc.Setup, orbits: float = 10, per_orbit: int = 2000,
     """Do the fixed-step C steppers give the same result when the step budget stops them in
     the middle of an output interval?  (`simulate` sizes its budgets by wall-clock time.)
     Uses the runtime's stepper classes directly; returns the block difference per method."""
-    from f2bp_sym.runtime import backends as B
+    from f2bp_sym.runtime.core import backends as B
 
     be = B.get_backend(2, "c")
     p = setup.params.vector

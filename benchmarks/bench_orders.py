@@ -57,7 +57,7 @@ def run(orders: list[int], n_states: int, quick: bool) -> dict[str, Any]:
     import f2bp_sym as fb
     from f2bp_sym.codegen.generate import load_spec, render_order
     from f2bp_sym.derivation.export import export_json
-    from f2bp_sym.runtime import backends, cbuild
+    from f2bp_sym.runtime.core import backends, cbuild
 
     gen_dir = bc.ROOT / "generated"
     rows = []
@@ -92,7 +92,7 @@ def run(orders: list[int], n_states: int, quick: bool) -> dict[str, Any]:
         row["ops"] = _ops(gen_dir / f"f2bp_o{order}.c")
         row["direct_terms"] = _direct_terms(order)
         # RHS cost: order-N parameters from ellipsoid integrals of the Didymos scenario bodies
-        from f2bp_sym.runtime.scenario import load_scenario
+        from f2bp_sym.runtime.app.scenario import load_scenario
 
         sc = load_scenario("didymos", overrides={"order": order})
         p = sc.params()

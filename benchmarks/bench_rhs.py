@@ -66,7 +66,7 @@ def run(setup: bc.Setup, n_states: int, hy: Any, quick: bool = False,
 
     # diagnostic: the generated module itself with a Fortran-ordered z (contiguous columns;
     # f2bp_sym.rhs makes z C-contiguous, so its columns z[..., k] are strided)
-    from f2bp_sym.runtime import backends
+    from f2bp_sym.runtime.core import backends
 
     mod = backends.get_backend(2, "numpy").module
     ZF = np.asfortranarray(Z)

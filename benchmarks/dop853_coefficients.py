@@ -1,6 +1,6 @@
 """The DOP853 tableau as hi + lo double pairs, for the compensated path of the C stepper
 (issue 4).  Prints the C tables that sit between the markers ``BEGIN dop853_coefficients.py``
-and ``END dop853_coefficients.py`` in src/f2bp_sym/runtime/csrc/f2bp_integrators.c, or with
+and ``END dop853_coefficients.py`` in src/f2bp_sym/runtime/core/csrc/f2bp_integrators.c, or with
 ``--check`` verifies that the C file holds exactly these tables.
 
     .venv/bin/python benchmarks/dop853_coefficients.py           # print the tables

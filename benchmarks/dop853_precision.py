@@ -66,7 +66,7 @@ def reference(setup: bc.Setup, cache: Path) -> np.ndarray:
 
 def run_one(setup: bc.Setup, tol: float, mode: str, repeat: int) -> dict:
     import f2bp_sym
-    from f2bp_sym.runtime import integrate
+    from f2bp_sym.runtime.core import integrate
 
     best, sol = np.inf, None
     for _ in range(repeat):

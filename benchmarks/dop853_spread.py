@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     import f2bp_sym
-    from f2bp_sym.runtime import integrate
+    from f2bp_sym.runtime.core import integrate
 
     setup = bc.didymos(100.0)
     ref = dp.reference(setup, bc.ROOT / "build" / "dop853_reference_100.npz")

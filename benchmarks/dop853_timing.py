@@ -21,7 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     import f2bp_sym
-    from f2bp_sym.runtime import integrate
+    from f2bp_sym.runtime.core import integrate
 
     s = bc.didymos(100.0)
     f2bp_sym.rhs(s.z0, s.params)

@@ -34,7 +34,7 @@ SEQUENCES = ("harmonic", "bulirsch", "romberg")
 def run(setup: bc.Setup, method: str, tol: float, seq: str | None, repeat: int,
         z0: np.ndarray | None = None) -> tuple[object, float]:
     import f2bp_sym
-    from f2bp_sym.runtime import integrate
+    from f2bp_sym.runtime.core import integrate
 
     z0 = setup.z0 if z0 is None else z0
     best, sol = np.inf, None

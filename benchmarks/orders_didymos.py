@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 import f2bp_sym as fb
-from f2bp_sym.runtime import mesh
-from f2bp_sym.runtime.scenario import load_scenario
+from f2bp_sym.runtime.app.scenario import load_scenario
+from f2bp_sym.runtime.bodies import mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 DIDYMOS_DIR = ROOT.parent / "shared" / "shapes" / "didymos"

@@ -6,13 +6,13 @@ For N = 2..6 the symbolic series ``V_N`` of :func:`f2bp_sym.derivation.potential
 evaluated with the numeric inertia integrals of two test pairs:
 
 * two irregular clouds of 30 random point masses (fixed seed); exact = pairwise sum
-  (:func:`f2bp_sym.runtime.exact_potential.mutual_potential`);
+  (:func:`f2bp_sym.runtime.bodies.exact_potential.mutual_potential`);
 * the shipped Didymos-like ``top_shape.obj`` and Dimorphos-like ``ellipsoid.obj`` (homogeneous
   polyhedra, density 2170 kg/m^3, SI units); exact = body 1's closed-form polyhedron field
   (Werner & Scheeres 1997) integrated over body 2 with the tetrahedral Gauss rule of
-  :func:`f2bp_sym.runtime.shapes.polyhedron_quadrature`, refined until it settles, and
+  :func:`f2bp_sym.runtime.bodies.shapes.polyhedron_quadrature`, refined until it settles, and
   cross-checked at the real separation against the converged double quadrature of
-  :func:`f2bp_sym.runtime.exact_potential.converged_potential`.
+  :func:`f2bp_sym.runtime.bodies.exact_potential.converged_potential`.
 
 Errors (relative): V, the force ``dV/dGamma`` (vector error / norm) and the torque on body 2
 ``tau2 = -vee(R^T dV/dR - (dV/dR)^T R)`` (body-2 frame; vector error / norm).
@@ -38,9 +38,9 @@ from f2bp_sym.definitions import state as s
 from f2bp_sym.definitions.algebra import norm_to_sqrt
 from f2bp_sym.derivation.potential import mutual_potential as series_potential
 from f2bp_sym.derivation.system import bodies
-from f2bp_sym.runtime import exact_potential as ep
-from f2bp_sym.runtime import mesh as _mesh
-from f2bp_sym.runtime.shapes import (
+from f2bp_sym.runtime.bodies import exact_potential as ep
+from f2bp_sym.runtime.bodies import mesh as _mesh
+from f2bp_sym.runtime.bodies.shapes import (
     InertiaIntegrals,
     inertia_integrals,
     monomials,
@@ -327,7 +327,7 @@ def run_point_clouds(series: dict[int, Series]) -> CaseResult:
     notes = [
         f"30 + 30 random point masses (seed {SEED}), G = 1; circumscribing radii about the "
         f"centres of mass r1 = {r1:.4f}, r2 = {r2:.4f}; masses {m1.sum():.4f}, {m2.sum():.4f}.",
-        "Exact: pairwise sum (f2bp_sym.runtime.exact_potential.mutual_potential), exact to "
+        "Exact: pairwise sum (f2bp_sym.runtime.bodies.exact_potential.mutual_potential), exact to "
         "rounding.",
         "",
         "Identity check of the series itself: [V_N, dV_N/dGamma, dV_N/dR] against the "
@@ -531,7 +531,8 @@ def write_report(series: dict[int, Series], cases: list[CaseResult], total: floa
         "`dV_N/dGamma`, `dV_N/dR` (`sympy.diff`, R a free 3x3 matrix) are lambdified "
         "(`modules='numpy', cse=True`) over R, Gamma, G, m1, m2, the unique entries of I1 and "
         "I2 and the inertia integrals T1, T2 of degree 3..N, and evaluated with the bodies' "
-        "numeric inertia integrals (`f2bp_sym.runtime.shapes.inertia_integrals`) at a random "
+        "numeric inertia integrals (`f2bp_sym.runtime.bodies.shapes.inertia_integrals`) "
+        "at a random "
         "relative attitude R and a random direction of Gamma (fixed seeds).",
         "",
         "Relative errors: V: `|V_N - V| / |V|`; force: `|dV_N/dGamma - dV/dGamma| / "

@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 
 import f2bp_sym
-from f2bp_sym.runtime import cli
-from f2bp_sym.runtime.output import (
+from f2bp_sym.runtime.app import cli
+from f2bp_sym.runtime.app.output import (
     derived_series,
     energy_order2,
     load_run,
     save_run,
     write_npz_atomic,
 )
-from f2bp_sym.runtime.scenario import G_SI, load_scenario, loads_scenario
+from f2bp_sym.runtime.app.scenario import G_SI, load_scenario, loads_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 HAVE_MPL = importlib.util.find_spec("matplotlib") is not None
@@ -156,7 +156,7 @@ def test_help(capsys, command, words):
 
 def test_help_via_entry_point():
     exe = Path(sys.executable).parent / "f2bp"
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "f2bp_sym.runtime.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "f2bp_sym.runtime.app.cli"]
     res = subprocess.run([*cmd, "simulate", "--help"], capture_output=True, text=True,
                          timeout=60)
     assert res.returncode == 0 and "--rtol" in res.stdout
@@ -308,7 +308,7 @@ def test_derived_series_spins():
 
 
 def test_libration_angle():
-    from f2bp_sym.runtime.plots import libration_angle
+    from f2bp_sym.runtime.app.plots import libration_angle
 
     scen = loads_scenario(SMALL + "\n[attitude]\nlocked = true\noffset_deg = 12.0\n")
     z = np.repeat(scen.z0[None], 3, axis=0)
@@ -379,7 +379,7 @@ def test_plots_from_fake_run(fake_core, capsys, small, tmp_path):
     code, stdout, err = run_cli("simulate", small, "-o", out, "--plot", tmp_path / "p", "-q",
                                 capsys=capsys)
     assert code == 0, err
-    from f2bp_sym.runtime.plots import PLOT_FILES
+    from f2bp_sym.runtime.app.plots import PLOT_FILES
 
     for name in PLOT_FILES:
         png = tmp_path / "p" / name
@@ -389,8 +389,8 @@ def test_plots_from_fake_run(fake_core, capsys, small, tmp_path):
 
 
 def test_runtime_modules_do_not_import_sympy():
-    code = ("import sys; import f2bp_sym.runtime.cli, f2bp_sym.runtime.scenario, "
-            "f2bp_sym.runtime.output, f2bp_sym.runtime.plots; "
+    code = ("import sys; import f2bp_sym.runtime.app.cli, f2bp_sym.runtime.app.scenario, "
+            "f2bp_sym.runtime.app.output, f2bp_sym.runtime.app.plots; "
             "bad = [m for m in ('sympy', 'jinja2', 'matplotlib') if m in sys.modules]; "
             "print(bad); sys.exit(1 if bad else 0)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -488,7 +488,7 @@ def test_makefile_demo_command_parses():
 def test_end_to_end_didymos_stays_circular(tmp_path, capsys):
     """The shipped scenario: the rotation-averaged circular speed keeps the orbit circular to
     ~0.1 % (the instantaneous one would give ~0.6 %) and Dimorphos locked to < 1 deg."""
-    from f2bp_sym.runtime.plots import libration_angle
+    from f2bp_sym.runtime.app.plots import libration_angle
 
     out = tmp_path / "run.npz"
     code, stdout, err = run_cli("simulate", "didymos", "-o", out, "--duration", "2 orbits",
@@ -510,7 +510,7 @@ def test_ctrl_c_saves_partial_trajectory(tmp_path):
     import time
 
     out = tmp_path / "run.npz"
-    code = ("import sys; from f2bp_sym.runtime.cli import main; "
+    code = ("import sys; from f2bp_sym.runtime.app.cli import main; "
             f"sys.exit(main(['simulate', 'didymos', '-o', {str(out)!r}, '--duration', "
             "'500 orbits', '--backend', 'numpy']))")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,

@@ -20,7 +20,7 @@ def package():
     try:
         import f2bp_sym
         from f2bp_sym import Params, casimir, energy, simulate  # noqa: F401
-        from f2bp_sym.runtime.scenario import load_scenario
+        from f2bp_sym.runtime.app.scenario import load_scenario
     except Exception as exc:  # pragma: no cover - reported as a failure
         pytest.fail(f"f2bp_sym runtime not importable ({type(exc).__name__}: {exc})")
     return f2bp_sym, load_scenario

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from f2bp_sym.runtime import backends as B
-from f2bp_sym.runtime import integrate as I
+from f2bp_sym.runtime.core import backends as B
+from f2bp_sym.runtime.core import integrate as I
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from oracles import analytic
 
-from f2bp_sym.runtime import backends as B
-from f2bp_sym.runtime import integrate as I
-from f2bp_sym.runtime.errors import F2BPInputError
+from f2bp_sym.runtime.core import backends as B
+from f2bp_sym.runtime.core import integrate as I
+from f2bp_sym.runtime.core.errors import F2BPInputError
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
@@ -240,7 +240,7 @@ def test_outputs_keep_the_trajectory(lib):
 
 @pytest.fixture(scope="module")
 def triaxial():
-    from f2bp_sym.runtime.scenario import load_scenario
+    from f2bp_sym.runtime.app.scenario import load_scenario
 
     z0, params, t_eval, _ = load_scenario("triaxial_eccentric").build()
     return np.asarray(z0, float), params, np.asarray(t_eval, float)
@@ -306,7 +306,7 @@ def test_collision_and_max_steps():
 
 
 def test_scenario_methods_match_simulate():
-    from f2bp_sym.runtime import scenario
+    from f2bp_sym.runtime.app import scenario
 
     assert scenario.METHODS == I.METHODS
 
@@ -315,7 +315,7 @@ def test_scenario_with_gbs_runs():
     """The shipped didymos scenario with integrator.method = gbs (scenario validation accepts
     it), 0.5 orbits: runs, conserves energy at the tolerance level and agrees with dop853."""
     import f2bp_sym
-    from f2bp_sym.runtime.scenario import load_scenario
+    from f2bp_sym.runtime.app.scenario import load_scenario
 
     runs = {}
     for method in ("gbs", "dop853"):

@@ -15,8 +15,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from f2bp_sym.runtime import backends as B
-from f2bp_sym.runtime import cbuild
+from f2bp_sym.runtime.core import backends as B
+from f2bp_sym.runtime.core import cbuild
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
@@ -797,7 +797,7 @@ def _chunked(make, t, budget):
 def test_chunk_boundaries_do_not_change_results(lib, method):
     """The same run in one call, in budgets of 7 steps and of 1000 steps: bit-identical
     outputs and statistics (the fixed-step grid of an output interval is kept across calls)."""
-    from f2bp_sym.runtime import integrate as I
+    from f2bp_sym.runtime.core import integrate as I
 
     t = np.arange(0, 31) * 0.137  # 14 (rk4, splitting) steps per output interval at h = 0.01
     if method == "rk4":

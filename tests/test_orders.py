@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import f2bp_sym as fb
-from f2bp_sym.runtime import exact_potential as ep
+from f2bp_sym.runtime.bodies import exact_potential as ep
 
 ROOT = Path(__file__).resolve().parents[1]
 ORDERS = tuple(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["f2bp-sym"]["orders"])

@@ -21,5 +21,6 @@ def test_wheel_contains_generated_code(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     for want in ("f2bp_sym/_generated/f2bp_o2.c", "f2bp_sym/_generated/f2bp_o2.h",
                  "f2bp_sym/_generated/f2bp_o2_numpy.py", "f2bp_sym/_generated/__init__.py",
-                 "f2bp_sym/runtime/csrc/f2bp_integrators.c", "f2bp_sym/scenarios/didymos.toml"):
+                 "f2bp_sym/runtime/core/csrc/f2bp_integrators.c",
+                 "f2bp_sym/runtime/app/scenarios/didymos.toml"):
         assert want in names, want

@@ -21,8 +21,8 @@ from f2bp_sym.definitions import state as s
 from f2bp_sym.definitions.algebra import norm_to_sqrt
 from f2bp_sym.derivation.potential import mutual_potential as series_potential
 from f2bp_sym.derivation.system import bodies
-from f2bp_sym.runtime import exact_potential as ep
-from f2bp_sym.runtime.shapes import inertia_integrals
+from f2bp_sym.runtime.bodies import exact_potential as ep
+from f2bp_sym.runtime.bodies.shapes import inertia_integrals
 
 ORDERS = (2, 3, 4)
 

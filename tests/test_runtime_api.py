@@ -21,11 +21,11 @@ from test_integrators import TEST_C, casimir, mac_params, mac_state, rotation
 
 import f2bp_sym
 from f2bp_sym import METHODS, F2BPInputError, Params, simulate
-from f2bp_sym.runtime import backends as B
-from f2bp_sym.runtime import cbuild
-from f2bp_sym.runtime.integrate import Solution
-from f2bp_sym.runtime.params import integral_indices, nparams
-from f2bp_sym.runtime.reconstruct import inertial_attitudes, inertial_positions
+from f2bp_sym.runtime.core import backends as B
+from f2bp_sym.runtime.core import cbuild
+from f2bp_sym.runtime.core.integrate import Solution
+from f2bp_sym.runtime.core.params import integral_indices, nparams
+from f2bp_sym.runtime.core.reconstruct import inertial_attitudes, inertial_positions
 
 HAS_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 
@@ -666,7 +666,7 @@ def test_params_from_integrals_matches_direct_params():
 
 def test_params_from_integrals_rejects_off_centre_bodies():
     import f2bp_sym as fb
-    from f2bp_sym.runtime.errors import F2BPInputError
+    from f2bp_sym.runtime.core.errors import F2BPInputError
 
     T = fb.inertia_integrals(ellipsoid=(1.0, 0.8, 0.5), mass=2.0, order=2)
 
@@ -774,17 +774,18 @@ def test_import_is_lazy():
     the compiler machinery come on first use, and the public names all resolve."""
     code = (
         "import sys, f2bp_sym; "
-        "heavy = [m for m in ('f2bp_sym.runtime.integrate', 'f2bp_sym.runtime.backends', "
-        "'f2bp_sym.runtime.cbuild', 'f2bp_sym.runtime.shapes', 'f2bp_sym.runtime.mesh', "
-        "'f2bp_sym.runtime.scenario', 'sympy', 'jinja2', 'matplotlib') if m in sys.modules]; "
+        "heavy = [m for m in ('f2bp_sym.runtime.core.integrate', 'f2bp_sym.runtime.core.backends', "
+        "'f2bp_sym.runtime.core.cbuild', 'f2bp_sym.runtime.bodies.shapes', "
+        "'f2bp_sym.runtime.bodies.mesh', "
+        "'f2bp_sym.runtime.app.scenario', 'sympy', 'jinja2', 'matplotlib') if m in sys.modules]; "
         "assert not heavy, heavy; "
         "from f2bp_sym import (Params, rhs, jacobian, energy, casimir, potential, velocities, "
         "simulate, METHODS, Solution, F2BPInputError, InertiaIntegrals, inertia_integrals); "
         "assert METHODS == ('dop853', 'gbs', 'rk4', 'splitting'); "
         "assert set(f2bp_sym.__all__) <= set(dir(f2bp_sym)); "
-        "from f2bp_sym.runtime import backends as B; "
-        "assert 'f2bp_sym.runtime.pysteppers' not in sys.modules; "
-        "assert B.PyDop853.__module__ == 'f2bp_sym.runtime.pysteppers'; "
+        "from f2bp_sym.runtime.core import backends as B; "
+        "assert 'f2bp_sym.runtime.core.pysteppers' not in sys.modules; "
+        "assert B.PyDop853.__module__ == 'f2bp_sym.runtime.core.pysteppers'; "
         "ns = {}; exec('from f2bp_sym import *', ns); assert 'simulate' in ns; print('ok')"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -804,7 +805,7 @@ def test_cached_backend_loads_without_compiler_probe(tmp_path):
 
     env = dict(os.environ)
     cache = os.environ.get("F2BP_SYM_CACHE")
-    code = ("import sys, f2bp_sym; from f2bp_sym.runtime import backends as B; "
+    code = ("import sys, f2bp_sym; from f2bp_sym.runtime.core import backends as B; "
             "be = B.get_backend(2, 'c'); assert be.name == 'c'; "
             "bad = [m for m in ('subprocess', 'hashlib', 'tempfile', 'importlib.resources') "
             "if m in sys.modules]; print(bad)")

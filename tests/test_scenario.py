@@ -11,8 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from f2bp_sym.runtime.errors import F2BPInputError
-from f2bp_sym.runtime.scenario import (
+from f2bp_sym.runtime.app.scenario import (
     G_SI,
     elements_to_state,
     ellipsoid_inertia,
@@ -24,6 +23,7 @@ from f2bp_sym.runtime.scenario import (
     shipped_scenarios,
     state_to_elements,
 )
+from f2bp_sym.runtime.core.errors import F2BPInputError
 
 BODIES = """
 [body1]
@@ -550,9 +550,9 @@ def test_build_with_params():
 
 def test_ellipsoid_integrals_match_shapes_module():
     try:
-        from f2bp_sym.runtime import shapes
+        from f2bp_sym.runtime.bodies import shapes
     except ImportError:
-        pytest.skip("f2bp_sym.runtime.shapes is not available")
+        pytest.skip("f2bp_sym.runtime.bodies.shapes is not available")
     ref = shapes.ellipsoid_integrals(3.0, 2.0, 1.5, order=6, mass=7.0)
     for n in range(7):
         for ijk, val in ellipsoid_integrals(7.0, (3.0, 2.0, 1.5), n).items():

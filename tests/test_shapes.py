@@ -8,10 +8,9 @@ import warnings
 import numpy as np
 import pytest
 
-from f2bp_sym.runtime import mesh as M
-from f2bp_sym.runtime import shapes as S
-from f2bp_sym.runtime.errors import F2BPInputError
-from f2bp_sym.runtime.exact_potential import (
+from f2bp_sym.runtime.bodies import mesh as M
+from f2bp_sym.runtime.bodies import shapes as S
+from f2bp_sym.runtime.bodies.exact_potential import (
     ExactPotential,
     body_cloud,
     converged_potential,
@@ -19,7 +18,8 @@ from f2bp_sym.runtime.exact_potential import (
     mutual_potential,
     vee,
 )
-from f2bp_sym.runtime.shapes import CentreOfMassShiftWarning, inertia_integrals
+from f2bp_sym.runtime.bodies.shapes import CentreOfMassShiftWarning, inertia_integrals
+from f2bp_sym.runtime.core.errors import F2BPInputError
 
 # Naidu et al. 2020, Icarus 348, 113777 (radar model of Didymos): volume-equivalent diameter
 # 780 +- 30 m, extents 832 x 838 x 786 m; bulk density 2170 +- 350 kg/m^3.
@@ -374,9 +374,9 @@ def test_csv_reader(tmp_path):
 @pytest.mark.parametrize("name", sorted(M.SHIPPED_SHAPES))
 def test_shipped_shape_regenerates_byte_for_byte(name):
     path = M.shipped_shape_path(name)
-    assert path.is_file(), f"{path} missing: run python -m f2bp_sym.runtime.mesh --write"
+    assert path.is_file(), f"{path} missing: run python -m f2bp_sym.runtime.bodies.mesh --write"
     assert path.read_bytes() == M.shipped_shape_text(name).encode(), (
-        f"{name} differs from its generator: python -m f2bp_sym.runtime.mesh --write"
+        f"{name} differs from its generator: python -m f2bp_sym.runtime.bodies.mesh --write"
     )
     v, f = M.load_shipped_shape(name)
     assert 500 <= f.shape[0] <= 1000

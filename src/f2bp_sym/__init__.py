@@ -18,14 +18,14 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .runtime.errors import F2BPInputError
-from .runtime.params import Params
+from .runtime.core.errors import F2BPInputError
+from .runtime.core.params import Params
 
 if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getattr__)
     import numpy as np
 
-    from .runtime.integrate import METHODS, Solution, simulate
-    from .runtime.shapes import InertiaIntegrals, inertia_integrals
+    from .runtime.bodies.shapes import InertiaIntegrals, inertia_integrals
+    from .runtime.core.integrate import METHODS, Solution, simulate
 
 __all__ = [
     "METHODS",
@@ -58,9 +58,9 @@ _LAZY = {
 def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module == "integrate":
-        from .runtime import integrate as mod  # noqa: PLC0415
+        from .runtime.core import integrate as mod  # noqa: PLC0415
     elif module == "shapes":
-        from .runtime import shapes as mod  # noqa: PLC0415
+        from .runtime.bodies import shapes as mod  # noqa: PLC0415
     else:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     value = getattr(mod, name)
@@ -75,7 +75,7 @@ def __dir__() -> list[str]:
 def _evaluate(name: str, z: Any, p: Any, backend: str) -> np.ndarray:
     # first call: import the backends, then call their evaluate directly from now on
     global _evaluate
-    from .runtime.backends import evaluate  # noqa: PLC0415
+    from .runtime.core.backends import evaluate  # noqa: PLC0415
 
     _evaluate = evaluate
     return evaluate(name, z, p, backend)

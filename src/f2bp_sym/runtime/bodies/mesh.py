@@ -10,7 +10,7 @@ Conventions
   (every directed edge appears once), has no degenerate facet (repeated vertex or zero area) and
   is oriented outwards (positive total signed volume, i.e. counter-clockwise facets seen from
   outside).  :func:`validate_mesh` checks all of this and raises
-  :class:`~f2bp_sym.runtime.errors.F2BPInputError` naming the problem and the facet index.
+  :class:`~f2bp_sym.runtime.core.errors.F2BPInputError` naming the problem and the facet index.
 
 Readers
 -------
@@ -27,7 +27,7 @@ Generators
 ellipsoid and of a "top-shaped" body with an equatorial ridge (a superellipsoid of revolution,
 stretched to be slightly triaxial); :func:`write_obj` writes OBJ files.  The models shipped in
 ``f2bp_sym/data/shapes/`` are made by :func:`shipped_shape_text`; regenerate them with
-``python -m f2bp_sym.runtime.mesh --write``.
+``python -m f2bp_sym.runtime.bodies.mesh --write``.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import F2BPInputError
+from ..core.errors import F2BPInputError
 
 __all__ = [
     "read_obj",
@@ -380,7 +380,7 @@ def validate_mesh(vertices, facets, *, name: str = "mesh") -> tuple[np.ndarray, 
             raise F2BPInputError(
                 f"{name}: inside-out: total signed volume {vol:.6g} is negative (facets are "
                 "clockwise seen from outside); flip the facets, e.g. "
-                "f2bp_sym.runtime.mesh.flip_facets(facets) or facets[:, ::-1]"
+                "f2bp_sym.runtime.bodies.mesh.flip_facets(facets) or facets[:, ::-1]"
             )
         raise F2BPInputError(f"{name}: total signed volume is zero")
     return v, f
@@ -559,15 +559,15 @@ def shipped_shape_text(name: str) -> str:
         f"{desc}\n"
         f"Units: metres. {len(v)} vertices, {len(f)} triangular facets, closed, outward\n"
         "(counter-clockwise seen from outside), body axes as generated (not recentred/rotated).\n"
-        f"Made by: f2bp_sym.runtime.mesh.{gen}({args})\n"
-        f"written by f2bp_sym.runtime.mesh.write_obj(..., precision={_PRECISION}).\n"
-        "Regenerate: python -m f2bp_sym.runtime.mesh --write  (tests check byte equality)"
+        f"Made by: f2bp_sym.runtime.bodies.mesh.{gen}({args})\n"
+        f"written by f2bp_sym.runtime.bodies.mesh.write_obj(..., precision={_PRECISION}).\n"
+        "Regenerate: python -m f2bp_sym.runtime.bodies.mesh --write  (tests check byte equality)"
     )
     return obj_text(v, f, header=header, precision=_PRECISION)
 
 
 def _shapes_dir():
-    return resources.files("f2bp_sym") / "data" / "shapes"
+    return resources.files("f2bp_sym.runtime.bodies") / "data" / "shapes"
 
 
 def shipped_shape_path(name: str) -> Path:

@@ -41,8 +41,8 @@ from functools import cache
 
 import numpy as np
 
+from ..core.errors import F2BPInputError
 from . import mesh as _mesh
-from .errors import F2BPInputError
 
 __all__ = [
     "CentreOfMassShiftWarning",

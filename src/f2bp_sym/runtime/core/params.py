@@ -202,7 +202,7 @@ class Params:
     def from_integrals(cls, G: float, T1: Any, T2: Any, order: int = 2) -> Params:
         """Parameters from the bodies' inertia integrals (issue 5 interface).
 
-        ``T1``/``T2``: :class:`f2bp_sym.runtime.shapes.InertiaIntegrals` (or anything with
+        ``T1``/``T2``: :class:`f2bp_sym.runtime.bodies.shapes.InertiaIntegrals` (or anything with
         ``mass``, ``I``, ``vector(degrees)`` and item access ``T[(i, j, k)]``) about the centre
         of mass. Masses are the degree-0 integrals, the inertia tensors come from the degree-2
         ones (``I = tr(J) Id - J``), degrees 3..order are passed on. Non-zero first moments

@@ -33,9 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.errors import F2BPInputError
 from . import mesh as _mesh
 from . import shapes as _shapes
-from .errors import F2BPInputError
 
 __all__ = [
     "MutualPotential",
@@ -204,7 +204,7 @@ def body_cloud(
     """A point cloud ``(points, masses)`` about the centre of mass standing for one body:
 
     * ``points`` + ``masses``: as given, shifted to the centre of mass (reported by a
-      :class:`~f2bp_sym.runtime.shapes.CentreOfMassShiftWarning` if needed);
+      :class:`~f2bp_sym.runtime.bodies.shapes.CentreOfMassShiftWarning` if needed);
     * ``ellipsoid=(a, b, c)`` + ``mass``/``density``: :func:`~.shapes.ellipsoid_quadrature`
       (2 n^3 points, moments exact to degree 2n - 3);
     * ``vertices`` + ``facets`` or ``obj`` + ``mass``/``density``:

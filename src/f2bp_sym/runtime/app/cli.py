@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .errors import F2BPInputError
+from ..core.errors import F2BPInputError
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -350,7 +350,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if out.is_dir():
         raise F2BPInputError(f"--output {str(out)!r} is a folder; give a file name (run.npz)")
     try:
-        from f2bp_sym import simulate  # noqa: PLC0415
+        from ..core.integrate import simulate  # noqa: PLC0415
     except ImportError as exc:
         _err(f"the simulation core is not available ({exc})")
         return EXIT_FAIL

@@ -1,7 +1,7 @@
 """NumPy ports of the C steppers (the fallback without a C compiler), and their coefficients.
 
 Line-by-line Python ports of the algorithms in ``csrc/f2bp_integrators.c`` (same coefficients,
-step control and output rules); slow, used by :class:`f2bp_sym.runtime.backends.NumpyBackend`
+step control and output rules); slow, used by :class:`f2bp_sym.runtime.core.backends.NumpyBackend`
 runs of :func:`f2bp_sym.simulate`.  Split from :mod:`.backends` (which re-exports every name
 lazily, e.g. ``backends.PyDop853``) so that the C path does not compile or import this module.
 """

@@ -401,7 +401,7 @@ def simulate(
 ) -> Solution:
     """Integrate the F2BP from ``z0`` at ``t0`` (default ``t_eval[0]``) and return the outputs.
 
-    ``p``: a :class:`~f2bp_sym.runtime.params.Params` (or its parameter vector).  ``rtol``,
+    ``p``: a :class:`~f2bp_sym.runtime.core.params.Params` (or its parameter vector).  ``rtol``,
     ``atol``: tolerances of dop853 and gbs; ``atol`` may be one value per component of z (21),
     which matters in physical units: a scalar atol far below the round-off level of some
     components (e.g. 1e-12 on angular momenta of 1e13 kg m^2/s, whose analytically-zero torques

@@ -101,11 +101,11 @@ def derived_series(z: np.ndarray, I1, I2) -> dict[str, np.ndarray]:
 
 def _energy(z: np.ndarray, params, fields: dict, backend: str) -> tuple[np.ndarray, str]:
     try:
-        from f2bp_sym import energy  # noqa: PLC0415 (lazy by design)
+        from ..core.backends import evaluate  # noqa: PLC0415 (lazy by design)
 
         for be in dict.fromkeys((backend, "numpy")):
             try:
-                return np.asarray(energy(z, params, backend=be), float).reshape(-1), be
+                return np.asarray(evaluate("energy", z, params, be), float).reshape(-1), be
             except Exception:  # noqa: BLE001 - fall back below
                 continue
     except ImportError:
@@ -144,7 +144,7 @@ def _params_fields(params, scenario) -> dict[str, Any]:
 
 def save_run(path: str | Path, sol, scenario=None, params=None,
              settings: dict[str, Any] | None = None) -> Path:
-    """Save a :class:`~f2bp_sym.runtime.integrate.Solution` (plus its scenario and Params) to
+    """Save a :class:`~f2bp_sym.runtime.core.integrate.Solution` (plus its scenario and Params) to
     ``path`` atomically; returns the path. ``settings``: the simulate keyword arguments."""
     t = np.asarray(sol.t, float).reshape(-1)
     z = np.asarray(sol.z, float).reshape(-1, 21)

@@ -1,6 +1,6 @@
 """PNG plots of a run (matplotlib, Agg canvas; matplotlib is the optional ``plot`` extra).
 
-:func:`plot_run` takes a run file (or the dict of :func:`f2bp_sym.runtime.output.load_run`) and
+:func:`plot_run` takes a run file (or the dict of :func:`f2bp_sym.runtime.app.output.load_run`) and
 writes into a folder:
 
 * ``orbit.png``: the relative orbit Gamma(t) in body-1 axes, x-y and x-z projections, with body

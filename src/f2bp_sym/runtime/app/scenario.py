@@ -136,7 +136,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import F2BPInputError
+from ..core.errors import F2BPInputError
 
 __all__ = [
     "G_SI",
@@ -363,7 +363,7 @@ class Shape:
 
     def integrals(self, mass: float, order: int):
         """Inertia integrals up to ``order`` (exact, tetrahedra) about the centre of mass."""
-        from .shapes import polyhedron_integrals  # noqa: PLC0415 (lazy: import time)
+        from ..bodies.shapes import polyhedron_integrals  # noqa: PLC0415 (lazy: import time)
 
         return polyhedron_integrals(self.vertices, self.facets, order=order, mass=mass,
                                     name=self.path)
@@ -450,7 +450,7 @@ class Scenario:
         for key, body in (("body1", self.body1), ("body2", self.body2)):
             T: dict = {}
             if body.shape is not None:
-                from .params import integral_indices  # noqa: PLC0415
+                from ..core.params import integral_indices  # noqa: PLC0415
 
                 Ti = body.shape.integrals(body.mass, self.order)
                 for n in range(3, self.order + 1):
@@ -470,7 +470,7 @@ class Scenario:
     def params(self):
         """The :class:`f2bp_sym.Params` of this scenario (imports the runtime core lazily). For
         order >= 3 the degree-3..N inertia integrals are those of homogeneous ellipsoids."""
-        from f2bp_sym import Params  # noqa: PLC0415 (lazy by design)
+        from ..core.params import Params  # noqa: PLC0415 (lazy by design)
 
         kw = self.params_kwargs()
         if self.order >= 3:
@@ -594,7 +594,7 @@ def _vec(v) -> str:
 # --------------------------------------------------------------------------------------------
 
 def _shipped_dir():
-    return resources.files("f2bp_sym").joinpath("scenarios")
+    return resources.files("f2bp_sym.runtime.app").joinpath("scenarios")
 
 
 def shipped_scenarios() -> dict[str, str]:
@@ -972,7 +972,7 @@ class _Builder:
 
     def shape(self, bt: dict, key: str) -> Shape:
         """Read and validate ``key.shape``: an OBJ file or a Didymos-style CSV folder."""
-        from . import mesh  # noqa: PLC0415 (lazy: import time)
+        from ..bodies import mesh  # noqa: PLC0415 (lazy: import time)
 
         spec = bt["shape"]
         if not isinstance(spec, str) or not spec:
@@ -999,7 +999,7 @@ class _Builder:
         vol = float(mesh.mesh_volume(v, f))
         import warnings  # noqa: PLC0415
 
-        from .shapes import polyhedron_integrals  # noqa: PLC0415
+        from ..bodies.shapes import polyhedron_integrals  # noqa: PLC0415
 
         with warnings.catch_warnings():  # the shift is reported when the integrals are made
             warnings.simplefilter("ignore")

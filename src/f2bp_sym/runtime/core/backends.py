@@ -8,7 +8,8 @@
 * :func:`get_backend` returns a cached backend; ``"c"`` falls back to ``"numpy"`` with a one-line
   warning when no C compiler is available (a failing compilation is raised, never hidden).
 
-Steppers (same interface for both backends, used by :func:`f2bp_sym.runtime.integrate.simulate`):
+Steppers (same interface for both backends, used by
+:func:`f2bp_sym.runtime.core.integrate.simulate`):
 ``advance(t_eval, yout, step_limit)`` writes the outputs for the (remaining) sorted times into
 ``yout`` and returns a status code; the cumulative counters are in ``stepper.stats``.  The C
 steppers run the whole stepping loop in C (:class:`CDop853`, :class:`CRK4`, :class:`CSplitting`);
@@ -327,7 +328,7 @@ class NumpyBackend:
 
 
 _GLUE = """\
-/* glue for order {N}, written by f2bp_sym.runtime.backends */
+/* glue for order {N}, written by f2bp_sym.runtime.core.backends */
 #include "f2bp_o{N}.h"
 #include "f2bp_integrators.h"
 

@@ -1,0 +1,221 @@
+"""The interface contract between the code generator and the runtime: one source of truth.
+
+Pure Python (no NumPy, no SymPy), imported by :mod:`f2bp_sym.codegen` (which prints these
+numbers into the generated headers and modules) and by the runtime (which slices with them).
+docs/architecture.md explains the layouts; nothing else in the package writes them down.
+
+State ``z`` (:data:`NSTATE` doubles), blocks in order (:data:`STATE_BLOCKS`)::
+
+    R (9, row-major, R = R1^T R2) | Pi1 (3) | Pi2 (3) | Gamma (3) | P (3)
+
+The attitude-augmented state ``y = [z, R1 (9, row-major)]`` has :data:`NSTATE_ATTITUDE`
+doubles.  Parameter vector ``p`` (:func:`nparams` doubles)::
+
+    G | m1 | m2 | I1 (9) | I2 (9) | I1^-1 (9) | I2^-1 (9) | T1_ijk (degrees 3..N) | T2_ijk
+
+Use the slices (``z[..., GAMMA]``) and :func:`block_shape`, never literal numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = [
+    "ATTITUDE_BLOCKS",
+    "BACKENDS",
+    "EVENT_KINDS",
+    "FUNCTIONS",
+    "GAMMA",
+    "METHODS",
+    "NSTATE",
+    "NSTATE_ATTITUDE",
+    "P",
+    "PARAM_BLOCKS",
+    "PARAM_FIXED",
+    "PI1",
+    "PI2",
+    "R",
+    "R1",
+    "STATE_BLOCKS",
+    "STATUS_CODES",
+    "STATUS_NAMES",
+    "Block",
+    "Function",
+    "block",
+    "integral_indices",
+    "integral_offsets",
+    "n_integrals",
+    "nparams",
+    "param_block",
+]
+
+
+@dataclass(frozen=True)
+class Block:
+    """A named block of a flat vector: entries ``start .. start + size - 1``, viewed as
+    ``shape`` (row-major)."""
+
+    name: str
+    start: int
+    shape: tuple[int, ...]
+
+    @property
+    def size(self) -> int:
+        n = 1
+        for d in self.shape:
+            n *= d
+        return n
+
+    @property
+    def stop(self) -> int:
+        return self.start + self.size
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.start, self.stop)
+
+
+def _blocks(spec: tuple[tuple[str, tuple[int, ...]], ...], start: int = 0) -> tuple[Block, ...]:
+    out = []
+    k = start
+    for name, shape in spec:
+        b = Block(name, k, shape)
+        out.append(b)
+        k = b.stop
+    return tuple(out)
+
+
+#: blocks of the reduced state z
+STATE_BLOCKS: tuple[Block, ...] = _blocks(
+    (("R", (3, 3)), ("Pi1", (3,)), ("Pi2", (3,)), ("Gamma", (3,)), ("P", (3,)))
+)
+NSTATE: int = STATE_BLOCKS[-1].stop
+#: blocks appended to z in the attitude-augmented state y = [z, R1]
+ATTITUDE_BLOCKS: tuple[Block, ...] = _blocks((("R1", (3, 3)),), NSTATE)
+NSTATE_ATTITUDE: int = ATTITUDE_BLOCKS[-1].stop
+
+_BY_NAME = {b.name: b for b in STATE_BLOCKS + ATTITUDE_BLOCKS}
+
+
+def block(name: str) -> Block:
+    """The state block called ``name`` (``"R"``, ``"Pi1"``, ``"Pi2"``, ``"Gamma"``, ``"P"``,
+    ``"R1"``)."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"no state block {name!r}; blocks: {sorted(_BY_NAME)}") from None
+
+
+R: slice = block("R").slice
+PI1: slice = block("Pi1").slice
+PI2: slice = block("Pi2").slice
+GAMMA: slice = block("Gamma").slice
+P: slice = block("P").slice
+R1: slice = block("R1").slice
+
+#: fixed part of the parameter vector p, before the inertia integrals
+PARAM_BLOCKS: tuple[Block, ...] = _blocks(
+    (
+        ("G", ()),
+        ("m1", ()),
+        ("m2", ()),
+        ("I1", (3, 3)),
+        ("I2", (3, 3)),
+        ("I1_inv", (3, 3)),
+        ("I2_inv", (3, 3)),
+    )
+)
+PARAM_FIXED: int = PARAM_BLOCKS[-1].stop
+_PARAM_BY_NAME = {b.name: b for b in PARAM_BLOCKS}
+
+
+def param_block(name: str) -> Block:
+    """The parameter block called ``name`` (``"G"``, ``"m1"``, ``"m2"``, ``"I1"``, ``"I2"``,
+    ``"I1_inv"``, ``"I2_inv"``)."""
+    try:
+        return _PARAM_BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"no parameter block {name!r}; blocks: {sorted(_PARAM_BY_NAME)}") from None
+
+
+def integral_indices(n: int) -> list[tuple[int, int, int]]:
+    """Index triples (i, j, k), i + j + k = n, in the contract order (i = n..0, j = n-i..0):
+    (n,0,0), (n-1,1,0), (n-1,0,1), (n-2,2,0), ..."""
+    return [(i, j, n - i - j) for i in range(n, -1, -1) for j in range(n - i, -1, -1)]
+
+
+def n_integrals(order: int) -> int:
+    """Number of inertia integrals of one body for degrees 3..order."""
+    return sum((n + 1) * (n + 2) // 2 for n in range(3, order + 1))
+
+
+def nparams(order: int) -> int:
+    """Length of the parameter vector for a mutual potential of the given order."""
+    return PARAM_FIXED + 2 * n_integrals(order)
+
+
+def integral_offsets(order: int) -> tuple[int, int]:
+    """Offsets in p of body 1's and body 2's inertia integrals (degree 3 first)."""
+    return PARAM_FIXED, PARAM_FIXED + n_integrals(order)
+
+
+@dataclass(frozen=True)
+class Function:
+    """A generated function ``f(y, p, out)``: reads ``nin`` doubles of state, writes
+    ``shape`` (row-major) per state."""
+
+    name: str
+    nin: int
+    shape: tuple[int, ...]
+    description: str
+
+    @property
+    def nout(self) -> int:
+        n = 1
+        for d in self.shape:
+            n *= d
+        return n
+
+
+#: the generated functions, in the order they are generated
+FUNCTIONS: dict[str, Function] = {
+    f.name: f
+    for f in (
+        Function("rhs", NSTATE, (NSTATE,), "zdot = {z, H}"),
+        Function("jacobian", NSTATE, (NSTATE, NSTATE), "out[i*21 + j] = d zdot_i / d z_j"),
+        Function("energy", NSTATE, (), "H"),
+        Function("casimir", NSTATE, (), "C = |Pi1 + R Pi2|^2"),
+        Function(
+            "potential",
+            NSTATE,
+            (19,),
+            "[V, dV/dGamma (3), dV/dR row-major (9), {Pi1, V} (3), {Pi2, V} (3)]",
+        ),
+        Function("velocities", NSTATE, (9,), "[Omega1 (3), Omega2 (3), Gammadot (3)]"),
+    )
+}
+
+#: integration methods of the runtime
+METHODS: tuple[str, ...] = ("dop853", "gbs", "rk4", "splitting")
+#: right-hand side backends of the runtime
+BACKENDS: tuple[str, ...] = ("c", "numpy")
+
+#: status codes of the C steppers (printed into f2bp_integrators.h's companion header)
+STATUS_CODES: dict[str, int] = {
+    "success": 0,
+    "collision": 1,
+    "max_steps": 2,
+    "nonfinite": 3,
+    "step_too_small": 4,
+    "bad_input": 5,
+    "event": 6,
+}
+STATUS_NAMES: dict[int, str] = {v: k for k, v in STATUS_CODES.items()}
+
+#: event kinds of the steppers (C codes)
+EVENT_KINDS: dict[str, int] = {
+    "separation": 0,
+    "radial_velocity": 1,
+    "half_plane": 2,
+    "time": 3,
+}

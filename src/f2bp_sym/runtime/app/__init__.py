@@ -1,0 +1,1 @@
+"""Application layer: scenario files, the f2bp command line, run files, plots."""

@@ -1,0 +1,1 @@
+"""Bodies: mesh I/O and validation, inertia integrals, quadrature, the exact mutual potential."""

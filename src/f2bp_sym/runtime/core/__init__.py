@@ -1,0 +1,1 @@
+"""Runtime core: parameters, backends, the C build, steppers and integrators."""
