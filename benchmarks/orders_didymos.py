@@ -29,7 +29,7 @@ from f2bp_sym.runtime.bodies import mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 DIDYMOS_DIR = ROOT.parent / "shared" / "shapes" / "didymos"
-TOP_SHAPE = ROOT / "src" / "f2bp_sym" / "data" / "shapes" / "top_shape.obj"
+TOP_SHAPE = ROOT / "src" / "f2bp_sym" / "runtime" / "bodies" / "data" / "shapes" / "top_shape.obj"
 
 
 def didymos_mesh() -> tuple[np.ndarray, np.ndarray, str]:

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import f2bp_sym
 from f2bp_sym.runtime.app import cli
 from f2bp_sym.runtime.app.output import (
     derived_series,
@@ -24,6 +23,8 @@ from f2bp_sym.runtime.app.output import (
     write_npz_atomic,
 )
 from f2bp_sym.runtime.app.scenario import G_SI, load_scenario, loads_scenario
+from f2bp_sym.runtime.core import integrate as integrate_module
+from f2bp_sym.runtime.core import params as params_module
 
 ROOT = Path(__file__).resolve().parents[1]
 HAVE_MPL = importlib.util.find_spec("matplotlib") is not None
@@ -124,8 +125,8 @@ def kepler_fake(stop_after=None, status="success"):
 
 @pytest.fixture
 def fake_core(monkeypatch):
-    monkeypatch.setattr(f2bp_sym, "Params", FakeParams, raising=False)
-    monkeypatch.setattr(f2bp_sym, "simulate", kepler_fake(), raising=False)
+    monkeypatch.setattr(params_module, "Params", FakeParams)
+    monkeypatch.setattr(integrate_module, "simulate", kepler_fake())
     return monkeypatch
 
 
@@ -348,17 +349,17 @@ def test_simulate_with_fake_core(fake_core, capsys, small, tmp_path):
 
 
 def test_simulate_collision_and_interrupt(fake_core, capsys, small, tmp_path):
-    fake_core.setattr(f2bp_sym, "simulate", kepler_fake(stop_after=7, status="collision"))
+    fake_core.setattr(integrate_module, "simulate", kepler_fake(stop_after=7, status="collision"))
     out = tmp_path / "c.npz"
     code, stdout, err = run_cli("simulate", small, "-o", out, capsys=capsys)
     assert code == 0 and "collision" in err and out.is_file()
     assert load_run(out)["status"] == "collision" and len(load_run(out)["t"]) == 7
-    fake_core.setattr(f2bp_sym, "simulate", kepler_fake(stop_after=5, status="interrupted"))
+    fake_core.setattr(integrate_module, "simulate", kepler_fake(stop_after=5, status="interrupted"))
     out = tmp_path / "i.npz"
     code, stdout, err = run_cli("simulate", small, "-o", out, "-q", capsys=capsys)
     assert code == 130 and "interrupted" in err and "partial trajectory" in err
     assert len(load_run(out)["t"]) == 5
-    fake_core.setattr(f2bp_sym, "simulate", kepler_fake(stop_after=3, status="nonfinite"))
+    fake_core.setattr(integrate_module, "simulate", kepler_fake(stop_after=3, status="nonfinite"))
     code, stdout, err = run_cli("simulate", small, "-o", tmp_path / "n.npz", "-q", capsys=capsys)
     assert code == 1 and "nonfinite" in err and (tmp_path / "n.npz").is_file()
 
@@ -367,7 +368,7 @@ def test_simulate_keyboard_interrupt_escaping(fake_core, capsys, small, tmp_path
     def boom(*a, **k):
         raise KeyboardInterrupt
 
-    fake_core.setattr(f2bp_sym, "simulate", boom)
+    fake_core.setattr(integrate_module, "simulate", boom)
     code, stdout, err = run_cli("simulate", small, "-o", tmp_path / "r.npz", capsys=capsys)
     assert code == 130 and "interrupted" in err
     assert not (tmp_path / "r.npz").exists()

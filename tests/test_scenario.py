@@ -23,6 +23,7 @@ from f2bp_sym.runtime.app.scenario import (
     shipped_scenarios,
     state_to_elements,
 )
+from f2bp_sym.runtime.bodies.mesh import shipped_shape_path
 from f2bp_sym.runtime.core.errors import F2BPInputError
 
 BODIES = """
@@ -560,8 +561,7 @@ def test_ellipsoid_integrals_match_shapes_module():
 
 
 # ------------------------------------------------------------------------------ polyhedral bodies
-TOP_SHAPE = (Path(__file__).resolve().parents[1] / "src" / "f2bp_sym" / "data" / "shapes"
-             / "top_shape.obj")
+TOP_SHAPE = shipped_shape_path("top_shape.obj")
 
 
 def _shape_scenario(tmp_path, body1: str, order: int = 4, extra: str = "") -> Path:

@@ -571,7 +571,7 @@ def _shapes_dir():
 
 
 def shipped_shape_path(name: str) -> Path:
-    """Path of a shipped model in ``f2bp_sym/data/shapes/``."""
+    """Path of a shipped model in ``f2bp_sym/runtime/bodies/data/shapes/``."""
     if name not in SHIPPED_SHAPES:
         raise F2BPInputError(f"unknown shipped shape {name!r}; known: {sorted(SHIPPED_SHAPES)}")
     return Path(str(_shapes_dir() / name))
