@@ -39,6 +39,7 @@ __all__ = [
     "STATE_BLOCKS",
     "STATUS_CODES",
     "STATUS_NAMES",
+    "VELOCITY_BLOCKS",
     "Block",
     "Function",
     "block",
@@ -194,6 +195,12 @@ FUNCTIONS: dict[str, Function] = {
         Function("velocities", NSTATE, (9,), "[Omega1 (3), Omega2 (3), Gammadot (3)]"),
     )
 }
+
+#: blocks of the ``velocities`` output (body-1 spin in body-1 axes, body-2 spin in body-2 axes,
+#: the rate of Gamma seen in body-1 axes)
+VELOCITY_BLOCKS: tuple[Block, ...] = _blocks(
+    (("Omega1", (3,)), ("Omega2", (3,)), ("Gammadot", (3,)))
+)
 
 #: integration methods of the runtime
 METHODS: tuple[str, ...] = ("dop853", "gbs", "rk4", "splitting")
