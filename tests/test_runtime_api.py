@@ -25,7 +25,7 @@ from f2bp_sym.runtime.core import backends as B
 from f2bp_sym.runtime.core import cbuild
 from f2bp_sym.runtime.core.integrate import Solution
 from f2bp_sym.runtime.core.params import integral_indices, nparams
-from f2bp_sym.runtime.core.reconstruct import inertial_attitudes, inertial_positions
+from f2bp_sym.runtime.core.solution import inertial_attitudes, inertial_positions
 
 HAS_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 

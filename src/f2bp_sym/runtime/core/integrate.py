@@ -46,13 +46,13 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from . import backends as B
 from .errors import F2BPInputError
+from .solution import Solution
 
 __all__ = ["METHODS", "ORTHOGONALITY_TOL", "STATUSES", "Solution", "simulate"]
 
@@ -61,52 +61,6 @@ METHODS = ("dop853", "gbs", "rk4", "splitting")
 ORTHOGONALITY_TOL = 1e-10
 #: possible values of :attr:`Solution.status`
 STATUSES = ("success", "collision", "interrupted", "max_steps", "nonfinite", "step_too_small")
-
-
-@dataclass
-class Solution:
-    """Result of :func:`simulate`.
-
-    ``t`` (n,) and ``z`` (n, 21) hold the outputs reached (all of ``t_eval`` when ``status`` is
-    ``"success"``); ``R1`` (n, 3, 3) is the inertial attitude of body 1 when
-    ``reconstruct=True`` (R1(t0) = identity unless ``R1_0`` is given), else None.
-    ``diagnostics``: ``energy_rel_drift`` and ``casimir_rel_drift`` = max over the outputs of
-    ``|X(t) - X(t0)| / |X(t0)|`` (absolute when ``X(t0) = 0``), ``orthogonality_error`` = max over
-    the outputs of ``max |R^T R - I|``, and with R1: ``R1_orthogonality_error``.
-    ``t_reached`` is the time the integrator reached (the end of its last accepted step).
-    ``status``: ``"success"``; ``"collision"`` (|Gamma| < min_separation after a step; the
-    outputs before it are kept, and for dop853 also those inside the last step that are still
-    above the floor); ``"interrupted"`` (Ctrl-C / KeyboardInterrupt between chunks);
-    ``"max_steps"``; ``"nonfinite"`` (NaN/Inf in the state or right-hand side);
-    ``"step_too_small"`` (dop853 step-size underflow, e.g. at a singularity).
-    """
-
-    t: np.ndarray
-    z: np.ndarray
-    status: str
-    message: str
-    method: str
-    nfev: int
-    nsteps: int
-    naccept: int
-    nreject: int
-    R1: np.ndarray | None = None
-    diagnostics: dict[str, float] = field(default_factory=dict)
-    backend: str = "c"
-    t_reached: float = math.nan
-
-    @property
-    def success(self) -> bool:
-        return self.status == "success"
-
-    def __repr__(self) -> str:
-        d = ", ".join(f"{k}={v:.3g}" for k, v in self.diagnostics.items())
-        return (
-            f"Solution(method={self.method!r}, backend={self.backend!r}, status={self.status!r}, "
-            f"n={self.t.size}, t=[{self.t[0] if self.t.size else math.nan:.6g}, "
-            f"{self.t[-1] if self.t.size else math.nan:.6g}], nfev={self.nfev}, "
-            f"nsteps={self.nsteps}, {d})"
-        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -589,49 +543,19 @@ def simulate(
     R1 = None
     if reconstruct:
         R1 = np.ascontiguousarray(rows[:, 21:30]).reshape(n, 3, 3)
-    diagnostics = _diagnostics(be, pvec, z0, z, R1)
     return Solution(
         t=t_eval[:n].copy(),
         z=z,
         status=status_name,
         message=message,
         method=method,
+        backend=be.name,
         nfev=int(st.nfev),
         nsteps=int(st.nsteps),
         naccept=int(st.naccept),
         nreject=int(st.nreject),
-        R1=R1,
-        diagnostics=diagnostics,
-        backend=be.name,
         t_reached=t_reached,
+        params=p,
+        z0=z0,
+        R1=R1,
     )
-
-
-def _rel_drift(x: np.ndarray, x0: float) -> float:
-    if x.size == 0:
-        return math.nan
-    dev = float(np.max(np.abs(x - x0)))
-    return dev / abs(x0) if x0 != 0.0 else dev
-
-
-def _orth(R: np.ndarray) -> float:
-    if R.shape[0] == 0:
-        return math.nan
-    err = np.einsum("nki,nkj->nij", R, R) - np.eye(3)
-    return float(np.max(np.abs(err)))
-
-
-def _diagnostics(be, pvec, z0, z, R1) -> dict[str, float]:
-    with np.errstate(all="ignore"):
-        E0 = float(be.evaluate("energy", z0, pvec))
-        C0 = float(be.evaluate("casimir", z0, pvec))
-        E = np.asarray(be.evaluate("energy", z, pvec)) if z.shape[0] else np.empty(0)
-        C = np.asarray(be.evaluate("casimir", z, pvec)) if z.shape[0] else np.empty(0)
-        out = {
-            "energy_rel_drift": _rel_drift(E, E0),
-            "casimir_rel_drift": _rel_drift(C, C0),
-            "orthogonality_error": _orth(z[:, :9].reshape(-1, 3, 3)),
-        }
-        if R1 is not None:
-            out["R1_orthogonality_error"] = _orth(R1)
-    return out

@@ -1,0 +1,312 @@
+"""The result of an integration, :class:`Solution`, and the series derived from it.
+
+A :class:`Solution` holds the outputs (``t``, ``z``, optionally body 1's inertial attitude
+``R1``), the solver's statistics and status, the parameters and the initial state.  It owns the
+derived series: each is computed on first access, once, by the generated functions
+(:func:`f2bp_sym.runtime.core.backends.evaluate`, on the backend the run used) or by a few lines
+of linear algebra, and cached; :attr:`Solution.diagnostics` is computed from the cached series.
+Nothing else in the runtime recomputes them (the run files, the plots and the CLI read them
+from here).
+
+Inertial quantities (docs/architecture.md): with ``R1`` the attitude of body 1 and
+``r = R1 Gamma`` the relative position (from body 1 to body 2) in the inertial frame, the
+centre of mass fixed at the origin::
+
+    R2 = R1 R,   r1 = -m2 / (m1 + m2) r,   r2 = m1 / (m1 + m2) r.
+
+The module-level :func:`relative_position`, :func:`inertial_positions` and
+:func:`inertial_attitudes` compute the same for arrays given directly (used by the tests and
+the benchmarks).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from ... import contract
+from . import backends
+from .errors import F2BPInputError
+
+__all__ = [
+    "Solution",
+    "inertial_attitudes",
+    "inertial_positions",
+    "orthogonality_series",
+    "relative_drift_series",
+    "relative_position",
+]
+
+_R_SHAPE = contract.block("R").shape
+_VEL = {b.name: b.slice for b in contract.VELOCITY_BLOCKS}
+_M1 = contract.param_block("m1").start
+_M2 = contract.param_block("m2").start
+
+
+# --------------------------------------------------------------------------------------------
+# array functions
+# --------------------------------------------------------------------------------------------
+
+
+def orthogonality_series(Q: np.ndarray) -> np.ndarray:
+    """``max |Q^T Q - I|`` per matrix for ``Q`` of shape (n, 3, 3): shape (n,)."""
+    Q = np.asarray(Q, dtype=np.float64)
+    if Q.shape[0] == 0:
+        return np.empty(0)
+    err = np.einsum("nki,nkj->nij", Q, Q) - np.eye(3)
+    return np.max(np.abs(err), axis=(1, 2))
+
+
+def relative_drift_series(x: np.ndarray, x0: float) -> np.ndarray:
+    """``(x - x0) / |x0|`` (``x - x0`` when ``x0 = 0``): the relative error of a conserved
+    quantity with respect to its initial value."""
+    x = np.asarray(x, dtype=np.float64)
+    return (x - x0) / abs(x0) if x0 != 0.0 else x - x0
+
+
+def _max_abs(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if x.size else math.nan
+
+
+def _arrays(R1: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
+    R1 = np.asarray(R1, dtype=np.float64)
+    z = np.asarray(z, dtype=np.float64)
+    if z.shape[-1:] != (contract.NSTATE,):
+        raise F2BPInputError(
+            f"z must have shape ({contract.NSTATE},) or (n, {contract.NSTATE}), got shape "
+            f"{z.shape}"
+        )
+    if R1.shape != z.shape[:-1] + _R_SHAPE:
+        raise F2BPInputError(
+            f"R1 must have shape {z.shape[:-1] + _R_SHAPE} to match z, got shape {R1.shape}"
+        )
+    return R1, z
+
+
+def relative_position(R1: Any, z: Any) -> np.ndarray:
+    """Inertial relative position ``r = R1 Gamma`` (shape (3,) or (n, 3))."""
+    R1, z = _arrays(R1, z)
+    return np.einsum("...ij,...j->...i", R1, z[..., contract.GAMMA])
+
+
+def inertial_positions(R1: Any, z: Any, p: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Inertial positions ``(r1, r2)`` of the two centres of mass, the barycentre at the
+    origin: ``r1 = -m2/M r``, ``r2 = m1/M r`` with ``r = R1 Gamma``, ``M = m1 + m2``; ``p`` a
+    :class:`~f2bp_sym.runtime.core.params.Params` or a parameter vector."""
+    _, vec = backends.resolve_params(p)
+    m1, m2 = float(vec[_M1]), float(vec[_M2])
+    r = relative_position(R1, z)
+    M = m1 + m2
+    return -(m2 / M) * r, (m1 / M) * r
+
+
+def inertial_attitudes(R1: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(R1, R2)`` with ``R2 = R1 R`` the inertial attitude of body 2 (R = R1^T R2)."""
+    R1, z = _arrays(R1, z)
+    R = z[..., contract.R].reshape(z.shape[:-1] + _R_SHAPE)
+    return R1, R1 @ R
+
+
+# --------------------------------------------------------------------------------------------
+# Solution
+# --------------------------------------------------------------------------------------------
+
+
+class Solution:
+    """Result of :func:`f2bp_sym.simulate` (and ``Integrator.propagate_grid``).
+
+    ``t`` (n,) and ``z`` (n, 21) hold the outputs reached (all of ``t_eval`` when ``status`` is
+    ``"success"``); ``R1`` (n, 3, 3) is the inertial attitude of body 1 when the attitude was
+    integrated (``reconstruct=True``; R1(t0) = identity unless ``R1_0`` is given), else None.
+    ``t_reached`` is the time the integrator reached (the end of its last accepted step).
+    ``status``: ``"success"``; ``"collision"`` (|Gamma| < min_separation after a step; the
+    outputs before it are kept, and for dop853 also those inside the last step that are still
+    above the floor); ``"interrupted"`` (Ctrl-C / KeyboardInterrupt between chunks);
+    ``"max_steps"``; ``"nonfinite"`` (NaN/Inf in the state or right-hand side);
+    ``"step_too_small"`` (dop853 step-size underflow, e.g. at a singularity); ``"event"`` (a
+    terminal event).  ``params``: the :class:`~f2bp_sym.runtime.core.params.Params` or
+    parameter vector used; ``z0``: the initial state; ``events``: the events recorded (objects
+    with ``t``, ``z``, ``kind``).
+
+    Derived series (computed once, on first access, and cached): :attr:`energy`,
+    :attr:`casimir` (and their :attr:`energy_rel_error`, :attr:`casimir_rel_error` relative to
+    the values at ``z0``), :attr:`velocities` (:attr:`omega1`, :attr:`omega2`,
+    :attr:`gammadot`), :attr:`separation`, :attr:`orthogonality`; with ``R1``: :attr:`R2`,
+    :attr:`relative_position`, :attr:`inertial_positions`, :attr:`R1_orthogonality`.
+
+    :attr:`diagnostics` (dict): ``energy_rel_drift`` and ``casimir_rel_drift`` = max over the
+    outputs of ``|X(t) - X(t0)| / |X(t0)|`` (absolute when ``X(t0) = 0``; X(t0) at ``z0``),
+    ``orthogonality_error`` = max over the outputs of ``max |R^T R - I|``, and with R1:
+    ``R1_orthogonality_error``; NaN when there are no outputs.
+    """
+
+    def __init__(
+        self,
+        *,
+        t: np.ndarray,
+        z: np.ndarray,
+        status: str,
+        message: str,
+        method: str,
+        backend: str,
+        nfev: int,
+        nsteps: int,
+        naccept: int,
+        nreject: int,
+        t_reached: float,
+        params: Any,
+        z0: np.ndarray,
+        R1: np.ndarray | None = None,
+        events: Sequence[Any] = (),
+    ) -> None:
+        self.t = t
+        self.z = z
+        self.status = status
+        self.message = message
+        self.method = method
+        self.backend = backend
+        self.nfev = nfev
+        self.nsteps = nsteps
+        self.naccept = naccept
+        self.nreject = nreject
+        self.t_reached = t_reached
+        self.params = params
+        self.z0 = z0
+        self.R1 = R1
+        self.events = tuple(events)
+
+    @property
+    def success(self) -> bool:
+        return self.status == "success"
+
+    def __repr__(self) -> str:
+        d = ", ".join(f"{k}={v:.3g}" for k, v in self.diagnostics.items())
+        return (
+            f"Solution(method={self.method!r}, backend={self.backend!r}, status={self.status!r}, "
+            f"n={self.t.size}, t=[{self.t[0] if self.t.size else math.nan:.6g}, "
+            f"{self.t[-1] if self.t.size else math.nan:.6g}], nfev={self.nfev}, "
+            f"nsteps={self.nsteps}, {d})"
+        )
+
+    # ---- generated functions ----------------------------------------------------------------
+    def _series(self, name: str) -> np.ndarray:
+        """The generated function ``name`` at every output (shape (n,) + its output shape)."""
+        if self.z.shape[0] == 0:
+            return np.empty((0, *contract.FUNCTIONS[name].shape))
+        with np.errstate(all="ignore"):
+            return np.asarray(backends.evaluate(name, self.z, self.params, self.backend))
+
+    def _at_z0(self, name: str) -> float:
+        with np.errstate(all="ignore"):
+            return float(backends.evaluate(name, self.z0, self.params, self.backend))
+
+    @cached_property
+    def energy(self) -> np.ndarray:
+        """The Hamiltonian H at each output (n,)."""
+        return self._series("energy")
+
+    @cached_property
+    def casimir(self) -> np.ndarray:
+        """The Casimir C = |Pi1 + R Pi2|^2 at each output (n,)."""
+        return self._series("casimir")
+
+    @cached_property
+    def energy0(self) -> float:
+        """H at the initial state ``z0``."""
+        return self._at_z0("energy")
+
+    @cached_property
+    def casimir0(self) -> float:
+        """C at the initial state ``z0``."""
+        return self._at_z0("casimir")
+
+    @cached_property
+    def energy_rel_error(self) -> np.ndarray:
+        """``(H - H(z0)) / |H(z0)|`` at each output (n,)."""
+        return relative_drift_series(self.energy, self.energy0)
+
+    @cached_property
+    def casimir_rel_error(self) -> np.ndarray:
+        """``(C - C(z0)) / |C(z0)|`` at each output (n,)."""
+        return relative_drift_series(self.casimir, self.casimir0)
+
+    @cached_property
+    def velocities(self) -> np.ndarray:
+        """``[Omega1 (3), Omega2 (3), Gammadot (3)]`` at each output (n, 9)."""
+        return self._series("velocities")
+
+    @property
+    def omega1(self) -> np.ndarray:
+        """Body 1's angular velocity in body-1 axes, ``I1^-1 (Pi1 - Gamma x P)`` (n, 3)."""
+        return self.velocities[:, _VEL["Omega1"]]
+
+    @property
+    def omega2(self) -> np.ndarray:
+        """Body 2's angular velocity in body-2 axes, ``I2^-1 Pi2`` (n, 3)."""
+        return self.velocities[:, _VEL["Omega2"]]
+
+    @property
+    def gammadot(self) -> np.ndarray:
+        """The rate of Gamma seen in body-1 axes, ``P/m - Omega1 x Gamma`` (n, 3)."""
+        return self.velocities[:, _VEL["Gammadot"]]
+
+    # ---- geometry ---------------------------------------------------------------------------
+    @cached_property
+    def separation(self) -> np.ndarray:
+        """``|Gamma|``, the distance of the centres of mass (n,)."""
+        return np.linalg.norm(self.z[:, contract.GAMMA], axis=1)
+
+    @cached_property
+    def orthogonality(self) -> np.ndarray:
+        """``max |R^T R - I|`` at each output (n,)."""
+        return orthogonality_series(self.z[:, contract.R].reshape((-1, *_R_SHAPE)))
+
+    @cached_property
+    def R2(self) -> np.ndarray | None:
+        """Body 2's inertial attitude ``R1 R`` (n, 3, 3); None without R1."""
+        if self.R1 is None:
+            return None
+        return inertial_attitudes(self.R1, self.z)[1]
+
+    @cached_property
+    def relative_position(self) -> np.ndarray | None:
+        """Inertial relative position ``r = R1 Gamma`` (n, 3); None without R1."""
+        if self.R1 is None:
+            return None
+        return relative_position(self.R1, self.z)
+
+    @cached_property
+    def inertial_positions(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(r1, r2)``, the barycentric inertial positions of the centres of mass (each
+        (n, 3)): ``r1 = -m2/M r``, ``r2 = m1/M r``; None without R1."""
+        r = self.relative_position
+        if r is None:
+            return None
+        _, vec = backends.resolve_params(self.params)
+        m1, m2 = float(vec[_M1]), float(vec[_M2])
+        M = m1 + m2
+        return -(m2 / M) * r, (m1 / M) * r
+
+    @cached_property
+    def R1_orthogonality(self) -> np.ndarray | None:
+        """``max |R1^T R1 - I|`` at each output (n,); None without R1."""
+        if self.R1 is None:
+            return None
+        return orthogonality_series(self.R1)
+
+    # ---- summary ----------------------------------------------------------------------------
+    @cached_property
+    def diagnostics(self) -> dict[str, float]:
+        """Maxima over the outputs (see the class docstring), from the cached series."""
+        out = {
+            "energy_rel_drift": _max_abs(self.energy_rel_error),
+            "casimir_rel_drift": _max_abs(self.casimir_rel_error),
+            "orthogonality_error": _max_abs(self.orthogonality),
+        }
+        if self.R1 is not None:
+            out["R1_orthogonality_error"] = _max_abs(self.R1_orthogonality)
+        return out
