@@ -1,12 +1,15 @@
 """The one strict, cached Jinja2 environment and the preamble of every generated file.
 
-Templates live in the repository's ``templates/`` folder and are named ``<name>.<ext>.jinja``;
-the extension before ``.jinja`` selects the comment syntax of the preamble.
+Templates live in the repository's ``templates/`` folder, shipped as the package data
+``f2bp_sym.codegen.templates`` (``package-dir`` mapping in ``pyproject.toml``), and are named
+``<name>.<ext>.jinja``; the extension before ``.jinja`` selects the comment syntax of the
+preamble.
 """
 
 from __future__ import annotations
 
 import functools
+import importlib.resources
 import json
 from pathlib import Path
 from typing import Any
@@ -15,14 +18,29 @@ import jinja2
 
 __all__ = [
     "TEMPLATES_DIR",
+    "TEMPLATES_PACKAGE",
     "get_environment",
     "preamble_text",
     "preamble_line",
     "render_template",
 ]
 
-#: ``repo_root/templates`` (this file is ``repo_root/src/f2bp_sym/codegen/environment.py``)
-TEMPLATES_DIR = Path(__file__).resolve().parents[3] / "templates"
+TEMPLATES_PACKAGE = "f2bp_sym.codegen.templates"
+
+
+def _templates_dir() -> Path:
+    """The folder of the package :data:`TEMPLATES_PACKAGE`, located by
+    :mod:`importlib.resources`: ``templates/`` of a checkout (editable install) or
+    ``f2bp_sym/codegen/templates`` of an installed wheel (Jinja2's loader reads files, so it
+    must be a folder on the file system, not a zip archive)."""
+    folder = importlib.resources.files(TEMPLATES_PACKAGE)
+    if not isinstance(folder, Path) or not folder.is_dir():
+        raise FileNotFoundError(f"package {TEMPLATES_PACKAGE} is not a folder: {folder}")
+    return folder
+
+
+#: the templates folder (package data of codegen, see :func:`_templates_dir`)
+TEMPLATES_DIR = _templates_dir()
 
 _COMMENT_STYLES = {
     ".c": ("/* ", " */"),
