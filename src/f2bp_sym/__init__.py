@@ -7,11 +7,16 @@ first use and cached)::
     p = Params(G=6.674e-11, m1=..., m2=..., I1=(A1, B1, C1), I2=(A2, B2, C2), order=2)
     sol = simulate(z0, p, t_eval, method="dop853", rtol=1e-12, atol=1e-12)
 
-See docs/architecture.md for the state vector z (21) and the parameter vector p.
+    integ = Integrator(z0, p, "dop853", rtol=1e-12, atol=1e-12, events=[Event.periapsis()])
+    integ.propagate_until(t1); integ.z = z_after_impulse; sol = integ.propagate_grid(t_eval)
+
+See docs/architecture.md for the state vector z (21), the parameter vector p and
+:mod:`f2bp_sym.contract` for their layout in code.
 
 Start-up is kept cheap: ``Params`` and the errors are imported with the package, the
-integrators (``simulate``, ``METHODS``, ``Solution``), the backends and the shape tools
-(``InertiaIntegrals``, ``inertia_integrals``) on first use (PEP 562 module ``__getattr__``).
+integrators (``Integrator``, ``simulate``, ``Event``, ``Solution``), the backends and the shape
+tools (``InertiaIntegrals``, ``inertia_integrals``) on first use (PEP 562 module
+``__getattr__``).
 """
 
 from __future__ import annotations
@@ -24,12 +29,18 @@ from .runtime.core.params import Params
 if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getattr__)
     import numpy as np
 
+    from .contract import METHODS
     from .runtime.bodies.shapes import InertiaIntegrals, inertia_integrals
-    from .runtime.core.integrate import METHODS, Solution, simulate
+    from .runtime.core.events import Event, EventRecord
+    from .runtime.core.integrator import Integrator, simulate
+    from .runtime.core.solution import Solution
 
 __all__ = [
     "METHODS",
+    "Event",
+    "EventRecord",
     "F2BPInputError",
+    "Integrator",
     "InertiaIntegrals",
     "inertia_integrals",
     "Params",
@@ -47,22 +58,24 @@ __version__ = "0.1.0"
 
 #: public names imported from their module on first access
 _LAZY = {
-    "METHODS": "integrate",
-    "Solution": "integrate",
-    "simulate": "integrate",
-    "InertiaIntegrals": "shapes",
-    "inertia_integrals": "shapes",
+    "METHODS": "f2bp_sym.contract",
+    "Event": "f2bp_sym.runtime.core.events",
+    "EventRecord": "f2bp_sym.runtime.core.events",
+    "Integrator": "f2bp_sym.runtime.core.integrator",
+    "simulate": "f2bp_sym.runtime.core.integrate",  # until steppers.py lands
+    "Solution": "f2bp_sym.runtime.core.solution",
+    "InertiaIntegrals": "f2bp_sym.runtime.bodies.shapes",
+    "inertia_integrals": "f2bp_sym.runtime.bodies.shapes",
 }
 
 
 def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
-    if module == "integrate":
-        from .runtime.core import integrate as mod  # noqa: PLC0415
-    elif module == "shapes":
-        from .runtime.bodies import shapes as mod  # noqa: PLC0415
-    else:
+    if module is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib  # noqa: PLC0415
+
+    mod = importlib.import_module(module)
     value = getattr(mod, name)
     globals()[name] = value  # later look-ups do not come here again
     return value

@@ -12,29 +12,19 @@ from typing import Any
 
 import numpy as np
 
+from ... import contract
+from ...contract import integral_indices, n_integrals, nparams
 from .errors import F2BPInputError
 
 __all__ = ["Params", "integral_indices", "n_integrals", "nparams"]
+
+_I1_INV = contract.param_block("I1_inv").slice
+_I2_INV = contract.param_block("I2_inv").slice
 
 #: relative tolerance on the symmetry of a full inertia tensor: max|I - I^T| <= tol * max|I|
 SYMMETRY_RTOL = 1e-10
 #: relative tolerance of the triangle inequality A + B >= C on the principal moments
 TRIANGLE_RTOL = 1e-9
-
-
-def integral_indices(n: int) -> list[tuple[int, int, int]]:
-    """Index triples (i, j, k), i + j + k = n, in the contract order (i = n..0, j = n-i..0)."""
-    return [(i, j, n - i - j) for i in range(n, -1, -1) for j in range(n - i, -1, -1)]
-
-
-def n_integrals(order: int) -> int:
-    """Number of inertia integrals of one body for degrees 3..order."""
-    return sum((n + 1) * (n + 2) // 2 for n in range(3, order + 1))
-
-
-def nparams(order: int) -> int:
-    """Length of the parameter vector for a mutual potential of the given order."""
-    return 39 + 2 * n_integrals(order)
 
 
 def _positive(name: str, value: Any) -> float:
@@ -184,17 +174,15 @@ class Params:
                     )
             self.T1 = _integrals("T1", T1, self.order)
             self.T2 = _integrals("T2", T2, self.order)
-        parts = [
-            np.array([self.G, self.m1, self.m2]),
-            self.I1.ravel(),
-            self.I2.ravel(),
-            _inverse(self.I1).ravel(),
-            _inverse(self.I2).ravel(),
-        ]
+        vec = np.zeros(nparams(self.order))
+        for name, value in (("G", self.G), ("m1", self.m1), ("m2", self.m2), ("I1", self.I1),
+                            ("I2", self.I2), ("I1_inv", _inverse(self.I1)),
+                            ("I2_inv", _inverse(self.I2))):
+            vec[contract.param_block(name).slice] = np.ravel(value)
         if self.T1 is not None:
-            parts += [self.T1, self.T2]
-        vec = np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)
-        assert vec.shape == (nparams(self.order),)
+            o1, o2 = contract.integral_offsets(self.order)
+            vec[o1:o1 + self.T1.size] = self.T1
+            vec[o2:o2 + self.T2.size] = self.T2
         vec.setflags(write=False)
         self._vector = vec
 
@@ -247,11 +235,13 @@ class Params:
 
     @property
     def I1_inv(self) -> np.ndarray:
-        return self._vector[21:30].reshape(3, 3)
+        """Inverse inertia tensor of body 1 (read-only view into :attr:`vector`)."""
+        return self._vector[_I1_INV].reshape(3, 3)
 
     @property
     def I2_inv(self) -> np.ndarray:
-        return self._vector[30:39].reshape(3, 3)
+        """Inverse inertia tensor of body 2 (read-only view into :attr:`vector`)."""
+        return self._vector[_I2_INV].reshape(3, 3)
 
     def __repr__(self) -> str:
         def fmt(mat: np.ndarray) -> str:

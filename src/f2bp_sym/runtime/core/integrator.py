@@ -1,0 +1,636 @@
+"""The resumable integrator of the F2BP, :class:`Integrator`, and :func:`simulate` on top of it.
+
+Methods (:data:`f2bp_sym.contract.METHODS`):
+
+``"dop853"``
+    Dormand-Prince 8(5,3) with Hairer's error estimator and step-size control and the
+    7th-order dense output: outputs are interpolated at the requested times (steps are never
+    shortened to hit output times, only the last step of a propagation ends exactly on its
+    final time), so the trajectory does not depend on how many outputs are requested.
+    Compensated arithmetic (hi + lo tableau, y and t carried with their rounding errors) for
+    ``rtol < 1e-13`` (``precision="auto"``; ``"plain"`` and ``"compensated"`` force a mode).
+``"gbs"``
+    Gragg-Bulirsch-Stoer extrapolation (Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.9),
+    adaptive order and step, compensated, with a degree <= 7 dense output whose error is
+    checked (a step containing an output time may be shortened: with many outputs per orbit,
+    about one step per output).  ``sequence``: ``"romberg"`` (default), ``"bulirsch"``,
+    ``"harmonic"``.  C backend only.
+``"rk4"``
+    Classical fixed-step Runge-Kutta.  Output rule (also for ``"splitting"``): from the start of
+    an output interval (the current time or the previous output time) to the next output the
+    integrator takes ``k = ceil(dt / h - 1e-9)`` equal steps, so no step exceeds ``h`` and every
+    output lies on the step grid.  C backend only.
+``"splitting"``
+    Symplectic Lie-group splitting (drift / free rigid rotations / potential kick, in inertial
+    variables), Strang (``splitting_order=2``) or Yoshida (4); R1 and R2 are only ever multiplied
+    by exact rotations.  Always carries R1.  C backend only.
+
+The stepping loop runs in C; Python calls it once per chunk (a step budget tuned to about 0.1 s
+of work), shows progress between chunks and catches Ctrl-C there (status ``"interrupted"``,
+the outputs reached are kept).  Without a C compiler (``backend="numpy"``, or ``"c"`` with no
+compiler found) ``dop853`` runs SciPy's DOP853 on the generated NumPy right-hand side
+(:mod:`.fallback`, needs SciPy): same method and tolerances, not the same steps.
+
+Events (:class:`~.events.Event`) are located by each stepper on its own interpolant; the
+``min_separation`` keyword is a terminal separation event whose stop is reported as
+``status="collision"``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from ... import contract
+from . import backends
+from .errors import F2BPInputError
+from .events import Event, EventRecord
+from .solution import Solution
+
+__all__ = ["ORTHOGONALITY_TOL", "STATUSES", "Integrator", "simulate"]
+
+#: tolerance on max |R^T R - I| (and |det R - 1|) accepted for an initial attitude
+ORTHOGONALITY_TOL = 1e-10
+#: possible values of :attr:`Solution.status` and :attr:`Integrator.status`
+STATUSES = ("success", "collision", "event", "interrupted", "max_steps", "nonfinite",
+            "step_too_small")
+_CODE = contract.STATUS_CODES
+_ADAPTIVE = ("dop853", "gbs")
+_FIXED = ("rk4", "splitting")
+_DOP853_PRECISIONS = ("auto", "plain", "compensated")
+_GBS_SEQUENCES = ("romberg", "bulirsch", "harmonic")
+_ZR = contract.R
+_ZGAMMA = contract.GAMMA
+_NZ = contract.NSTATE
+_NY = contract.NSTATE_ATTITUDE
+
+
+# --------------------------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------------------------
+
+
+def _check_rotation(name: str, R: np.ndarray) -> None:
+    dev = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if not dev <= ORTHOGONALITY_TOL:
+        raise F2BPInputError(
+            f"{name} is not orthogonal: max |R^T R - I| = {dev:.3e} > {ORTHOGONALITY_TOL:g}"
+        )
+    det = float(np.linalg.det(R))
+    if not det > 0.0:
+        raise F2BPInputError(f"{name} is not a rotation: det = {det:.17g}")
+
+
+def check_state(z: Any, name: str = "z0") -> np.ndarray:
+    """``z`` as a float64 array of shape (21,), finite, with R on SO(3) and Gamma != 0;
+    errors name ``name`` and the bad entries."""
+    try:
+        arr = np.array(z, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise F2BPInputError(f"{name} must be an array of {_NZ} numbers, got {z!r}") from None
+    if arr.shape != (_NZ,):
+        raise F2BPInputError(f"{name} must have shape ({_NZ},), got shape {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise F2BPInputError(
+            f"{name} has non-finite entries at indices {bad.tolist()}: {arr[bad]}"
+        )
+    _check_rotation(f"{name}[{_ZR.start}:{_ZR.stop}] (R)", arr[_ZR].reshape(3, 3))
+    if not np.linalg.norm(arr[_ZGAMMA]) > 0.0:
+        raise F2BPInputError(
+            f"{name}[{_ZGAMMA.start}:{_ZGAMMA.stop}] (Gamma) is zero: the bodies coincide"
+        )
+    return arr
+
+
+def check_times(t_eval: Any, t0: float | None) -> tuple[np.ndarray, float]:
+    """(sorted output times as float64, start time): ``t0`` defaults to ``t_eval[0]``."""
+    try:
+        t = np.array(t_eval, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise F2BPInputError(f"t_eval must be a sequence of times, got {t_eval!r}") from None
+    if t.size == 0:
+        raise F2BPInputError("t_eval is empty")
+    if not np.all(np.isfinite(t)):
+        raise F2BPInputError("t_eval has non-finite entries")
+    if np.any(np.diff(t) < 0):
+        i = int(np.flatnonzero(np.diff(t) < 0)[0])
+        raise F2BPInputError(
+            f"t_eval must be sorted ascending: t_eval[{i + 1}] = {float(t[i + 1])!r} < "
+            f"t_eval[{i}] = {float(t[i])!r}"
+        )
+    if t0 is None:
+        t0 = float(t[0])
+    else:
+        t0 = _finite("t0", t0)
+        if t[0] < t0:
+            raise F2BPInputError(
+                f"t_eval starts before t0: t_eval[0] = {float(t[0])!r} < t0 = {t0!r}"
+            )
+    return np.ascontiguousarray(t), t0
+
+
+def _finite(name: str, value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise F2BPInputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise F2BPInputError(f"{name} must be finite, got {value!r}")
+    return x
+
+
+def _positive(name: str, value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise F2BPInputError(f"{name} must be a positive number, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0.0):
+        raise F2BPInputError(f"{name} must be a positive finite number, got {value!r}")
+    return x
+
+
+def _check_atol(atol: Any, dim: int) -> float | np.ndarray:
+    """A positive scalar, or one value per state component (21; with the attitude 30, or 21
+    extended by the R entries for the 9 entries of R1)."""
+    if np.ndim(atol) == 0:
+        return _positive("atol", atol)
+    try:
+        arr = np.array(atol, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise F2BPInputError(
+            f"atol must be a number or an array of {_NZ} numbers, got {atol!r}"
+        ) from None
+    sizes = (_NZ, _NY) if dim == _NY else (_NZ,)
+    if arr.size not in sizes:
+        raise F2BPInputError(
+            f"atol must be a scalar or have {' or '.join(map(str, sizes))} entries, "
+            f"got {arr.size}"
+        )
+    bad = np.flatnonzero(~(np.isfinite(arr) & (arr > 0)))
+    if bad.size:
+        raise F2BPInputError(
+            f"atol must be positive and finite: atol[{int(bad[0])}] = {float(arr[bad[0]])!r}"
+        )
+    if dim == _NY and arr.size == _NZ:
+        arr = np.concatenate([arr, arr[_ZR]])
+    return arr
+
+
+def _check_R1(R1: Any, name: str = "R1_0") -> np.ndarray:
+    try:
+        r1 = np.array(R1, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise F2BPInputError(f"{name} must be a 3x3 rotation matrix, got {R1!r}") from None
+    if r1.shape not in ((3, 3), (9,)):
+        raise F2BPInputError(f"{name} must have shape (3, 3), got shape {r1.shape}")
+    r1 = r1.reshape(3, 3)
+    if not np.all(np.isfinite(r1)):
+        raise F2BPInputError(f"{name} has non-finite entries")
+    _check_rotation(name, r1)
+    return r1
+
+
+def _progress_printer(method: str) -> Callable[[float, float], None]:
+    last = [0.0]
+
+    def show(t: float, frac: float) -> None:
+        now = time.monotonic()
+        if now - last[0] >= 0.2 or frac >= 1.0:
+            last[0] = now
+            sys.stderr.write(f"\rf2bp_sym {method}: {100.0 * frac:5.1f}%  t = {t:.6g}")
+            sys.stderr.flush()
+
+    return show
+
+
+# --------------------------------------------------------------------------------------------
+# the integrator
+# --------------------------------------------------------------------------------------------
+
+
+class Integrator:
+    """A resumable integrator of the F2BP with a writable state and events.
+
+    ``Integrator(z0, p, method="dop853", rtol=1e-12, atol=1e-12, h=None, t0=0.0,
+    attitude=False, events=())`` starts at ``(t0, z0)``; ``p`` is a :class:`Params` (or its
+    parameter vector).  ``propagate_until(t)`` advances to ``t``; ``propagate_grid(t_eval)``
+    advances through the sorted times ``t_eval`` (``t_eval[0] >= .t``) and returns a
+    :class:`Solution` with the state there.  ``.t``, ``.z`` (and with ``attitude=True`` the
+    inertial attitude of body 1, ``.R1``, R1(t0) = ``R1_0`` or the identity) are the current
+    time and state; assigning ``.z`` (or ``.R1``) between calls restarts the step control at the
+    new state (e.g. after an impulse).  ``.events`` lists the :class:`EventRecord` found so far;
+    ``.stats`` the cumulative work; ``.status``/``.message`` describe how the last call ended.
+
+    Options: ``rtol``, ``atol`` (a scalar or one value per component of z; dop853/gbs),
+    ``h`` (the step of rk4/splitting, required; the initial step of dop853/gbs, optional),
+    ``backend`` (``"c"``, or ``"numpy"``: the SciPy fallback), ``min_separation`` (a terminal
+    separation event: status ``"collision"``), ``splitting_order`` (2 or 4),
+    ``precision`` (dop853: ``"auto"``, ``"plain"``, ``"compensated"``), ``sequence`` (gbs:
+    ``"romberg"``, ``"bulirsch"``, ``"harmonic"``), ``max_steps`` (per propagate call).
+    """
+
+    def __init__(
+        self,
+        z0: Any,
+        p: Any,
+        method: str = "dop853",
+        *,
+        rtol: float = 1e-12,
+        atol: Any = 1e-12,
+        h: float | None = None,
+        t0: float = 0.0,
+        attitude: bool = False,
+        events: Sequence[Event] = (),
+        backend: str = "c",
+        R1_0: Any = None,
+        min_separation: float | None = None,
+        splitting_order: int = 2,
+        precision: str = "auto",
+        sequence: str = "romberg",
+        max_steps: int = 10_000_000,
+    ) -> None:
+        if method not in contract.METHODS:
+            raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
+        if backend not in contract.BACKENDS:
+            raise F2BPInputError(f"backend must be one of {contract.BACKENDS}, got {backend!r}")
+        self._order, self._pvec = backends.resolve_params(p)
+        self._params = p
+        z0 = check_state(z0)
+        t0 = _finite("t0", t0)
+        self._method = method
+        self._attitude = bool(attitude)
+        carries_R1 = self._attitude or method == "splitting"
+        dim = _NY if self._attitude and method != "splitting" else _NZ
+        if method in _ADAPTIVE:
+            rtol = _positive("rtol", rtol)
+            atol = _check_atol(atol, dim)
+            h = None if h is None else _positive("h", h)
+        else:
+            if h is None:
+                raise F2BPInputError(f"method {method!r} needs a step size h > 0, got h=None")
+            h = _positive("h", h)
+        if precision not in _DOP853_PRECISIONS:
+            raise F2BPInputError(f"precision must be one of {_DOP853_PRECISIONS}, got "
+                                 f"{precision!r}")
+        if sequence not in _GBS_SEQUENCES:
+            raise F2BPInputError(f"sequence must be one of {_GBS_SEQUENCES}, got {sequence!r}")
+        if splitting_order not in (2, 4):
+            raise F2BPInputError(f"splitting_order must be 2 or 4, got {splitting_order!r}")
+        if backend == "numpy" and method != "dop853":
+            raise F2BPInputError(
+                f"method {method!r} needs backend='c' (a C compiler); the NumPy backend runs "
+                f"'dop853' only (SciPy's DOP853 on the generated NumPy code)"
+            )
+        self._max_steps = _check_max_steps(max_steps)
+        r1 = np.eye(3) if R1_0 is None else _check_R1(R1_0)
+
+        evs = list(events)
+        for k, ev in enumerate(evs):
+            if not isinstance(ev, Event):
+                raise F2BPInputError(f"events[{k}] must be an f2bp_sym.Event, got {ev!r}")
+            if ev.needs_attitude and not carries_R1:
+                raise F2BPInputError(
+                    f"events[{k}] ({ev.name!r}, kind 'half_plane') needs body 1's attitude: "
+                    f"pass attitude=True"
+                )
+        self._collision_index: int | None = None
+        self._min_sep = 0.0
+        if min_separation is not None:
+            try:
+                min_sep = float(min_separation)
+            except (TypeError, ValueError):
+                raise F2BPInputError(
+                    f"min_separation must be a number >= 0, got {min_separation!r}"
+                ) from None
+            if not (math.isfinite(min_sep) and min_sep >= 0.0):
+                raise F2BPInputError(
+                    f"min_separation must be finite and >= 0, got {min_separation!r}"
+                )
+            sep0 = float(np.linalg.norm(z0[_ZGAMMA]))
+            if sep0 < min_sep:
+                raise F2BPInputError(
+                    f"z0: the separation |Gamma| = {sep0:.6g} is already below "
+                    f"min_separation = {min_sep:.6g}"
+                )
+            if min_sep > 0.0:
+                self._min_sep = min_sep
+                self._collision_index = len(evs)
+                evs.append(Event.separation(min_sep, direction=-1, terminal=True,
+                                            name="min_separation"))
+        self._events = tuple(evs)
+        self._records: list[EventRecord] = []
+
+        self._backend = backends.get_backend(self._order, backend)
+        if self._backend.name != "c" and method != "dop853":
+            raise F2BPInputError(
+                f"method {method!r} needs a C compiler (none found); without one only "
+                f"'dop853' runs (SciPy's DOP853 on the generated NumPy code)"
+            )
+        y0 = np.concatenate([z0, r1.ravel()]) if dim == _NY else z0
+        self._stepper = self._make_stepper(method, y0, t0, rtol=rtol, atol=atol, h=h,
+                                           r1=r1, splitting_order=splitting_order,
+                                           precision=precision, sequence=sequence)
+        self._carries_R1 = carries_R1
+        self.status = "success"
+        self.message = "not started"
+
+    def _make_stepper(self, method: str, y0: np.ndarray, t0: float, *, rtol, atol, h, r1,
+                      splitting_order: int, precision: str, sequence: str):
+        be, p = self._backend, self._pvec
+        evs = self._events
+        if be.name != "c":
+            from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
+
+            f = be.rhs_attitude_fn(p) if y0.size == _NY else be.rhs_fn(p)
+            return ScipyDop853(f, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0, events=evs)
+        from . import steppers  # noqa: PLC0415 - loads ctypes wrappers only when integrating
+
+        fn = be.rhs_attitude_ptr if y0.size == _NY else be.rhs_ptr
+        if method == "dop853":
+            return steppers.Dop853(be.lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0,
+                                   precision=precision, events=evs)
+        if method == "gbs":
+            return steppers.Gbs(be.lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0,
+                                sequence=sequence, events=evs)
+        if method == "rk4":
+            return steppers.Rk4(be.lib, fn, p, y0, t0, h=h, events=evs)
+        return steppers.Splitting(be.lib, be.potential_ptr, p, y0, t0, h=h,
+                                  order=splitting_order, R1_0=r1, events=evs)
+
+    # ---- state ------------------------------------------------------------------------------
+
+    @property
+    def method(self) -> str:
+        return self._method
+
+    @property
+    def backend(self) -> str:
+        """The backend in use (``"numpy"`` when ``"c"`` fell back for want of a compiler)."""
+        return self._backend.name
+
+    @property
+    def t(self) -> float:
+        """The current time."""
+        return float(self._stepper.current()[0])
+
+    @property
+    def z(self) -> np.ndarray:
+        """The current state (a copy, shape (21,)); assign to restart at a new state."""
+        return self._stepper.current()[1][:_NZ].copy()
+
+    @z.setter
+    def z(self, value: Any) -> None:
+        z = check_state(value, "z")
+        t, y = self._stepper.current()
+        y = np.array(y, dtype=np.float64)
+        y[:_NZ] = z
+        if self._min_sep > 0.0 and float(np.linalg.norm(z[_ZGAMMA])) < self._min_sep:
+            raise F2BPInputError(
+                f"z: the separation |Gamma| = {float(np.linalg.norm(z[_ZGAMMA])):.6g} is below "
+                f"min_separation = {self._min_sep:.6g}"
+            )
+        self._stepper.reset(t, y)
+
+    @property
+    def R1(self) -> np.ndarray | None:
+        """Body 1's inertial attitude (3x3 copy) when it is integrated, else None; assign to
+        restart at a new attitude."""
+        if not self._carries_R1:
+            return None
+        return self._stepper.current()[1][contract.R1].reshape(3, 3).copy()
+
+    @R1.setter
+    def R1(self, value: Any) -> None:
+        if not self._carries_R1:
+            raise F2BPInputError("R1 is only integrated with attitude=True (or splitting)")
+        r1 = _check_R1(value, "R1")
+        t, y = self._stepper.current()
+        y = np.array(y, dtype=np.float64)
+        y[contract.R1] = r1.ravel()
+        self._stepper.reset(t, y)
+
+    @property
+    def events(self) -> list[EventRecord]:
+        """The events found so far, in time order (a copy of the list)."""
+        return list(self._records)
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """Cumulative work: ``nfev``, ``nsteps``, ``naccept``, ``nreject``."""
+        st = self._stepper.stats
+        return {"nfev": int(st.nfev), "nsteps": int(st.nsteps), "naccept": int(st.naccept),
+                "nreject": int(st.nreject)}
+
+    # ---- propagation ------------------------------------------------------------------------
+
+    def propagate_until(self, t: float, *, progress: bool | Callable[[float, float], Any] = False,
+                        max_steps: int | None = None) -> str:
+        """Advance to time ``t`` (>= the current time) and return the status (``"success"``,
+        ``"event"``/``"collision"`` at a terminal event, ``"interrupted"``, ...); the state
+        reached is ``.t``, ``.z``."""
+        target = _finite("t", t)
+        if target < self.t:
+            raise F2BPInputError(
+                f"t = {target!r} is before the current time {self.t!r}: time runs forward only"
+            )
+        out = np.array([target])
+        self._propagate(out, progress, max_steps)
+        return self.status
+
+    def propagate_grid(self, t_eval: Any, *,
+                       progress: bool | Callable[[float, float], Any] = False,
+                       max_steps: int | None = None) -> Solution:
+        """Advance through the sorted times ``t_eval`` (``t_eval[0] >=`` the current time) and
+        return the :class:`Solution` with the state at each time reached (all of them unless
+        a terminal event, a limit or Ctrl-C stopped the run; see ``Solution.status``)."""
+        t_start = self.t
+        t_eval, _ = check_times(t_eval, t_start)
+        z_start = self.z
+        before = self.stats
+        nrec = len(self._records)
+        yout, n, status, message = self._propagate(t_eval, progress, max_steps)
+        after = self.stats
+        rows = yout[:n]
+        R1 = None
+        if self._attitude:  # rows are [z, R1] (splitting: always)
+            R1 = np.ascontiguousarray(rows[:, contract.R1]).reshape(n, 3, 3)
+        return Solution(
+            t=t_eval[:n].copy(),
+            z=np.ascontiguousarray(rows[:, :_NZ]),
+            status=status,
+            message=message,
+            method=self._method,
+            backend=self._backend.name,
+            nfev=after["nfev"] - before["nfev"],
+            nsteps=after["nsteps"] - before["nsteps"],
+            naccept=after["naccept"] - before["naccept"],
+            nreject=after["nreject"] - before["nreject"],
+            t_reached=self.t,
+            params=self._params,
+            z0=z_start,
+            R1=R1,
+            events=tuple(self._records[nrec:]),
+        )
+
+    def _propagate(self, t_eval: np.ndarray, progress, max_steps: int | None
+                   ) -> tuple[np.ndarray, int, str, str]:
+        """Run the stepper through ``t_eval`` in chunks; returns (rows, outputs reached,
+        status, message) and sets ``.status``/``.message``."""
+        if not (progress is True or progress is False or progress is None or callable(progress)):
+            raise F2BPInputError(f"progress must be a bool or a callable, got {progress!r}")
+        limit_steps = self._max_steps if max_steps is None else _check_max_steps(max_steps)
+        st = self._stepper
+        t_begin = float(st.current()[0])
+        t_end = float(t_eval[-1])
+        if self._method in _ADAPTIVE:
+            st.t_end = t_end
+            st.hmax = t_end - t_begin if t_end > t_begin else 0.0
+        n_out = t_eval.size
+        yout = np.empty((n_out, st.dim))
+        show = _progress_printer(self._method) if progress is True else (progress or None)
+        span = t_end - t_begin
+        budget = 64 if self._backend.name == "c" else 4
+        steps0 = int(st.stats.nsteps)
+        out0 = int(st.stats.nout)
+        done = 0
+        code = _CODE["success"]
+        interrupted = False
+        try:
+            while done < n_out:
+                limit = min(steps0 + limit_steps, int(st.stats.nsteps) + budget)
+                tic = time.perf_counter()
+                code = st.advance(t_eval[done:], yout[done:], limit)
+                elapsed = time.perf_counter() - tic
+                done = int(st.stats.nout) - out0
+                self._collect_events()
+                if elapsed < 0.05:
+                    budget = min(2 * budget, 1 << 24)
+                elif elapsed > 0.2:
+                    budget = max(budget // 2, 1)
+                if show is not None:
+                    t_now = float(st.stats.t)
+                    frac = 1.0 if span <= 0 else min(1.0, max(0.0, (t_now - t_begin) / span))
+                    if code == _CODE["success"]:
+                        frac = 1.0
+                    show(t_now, frac)
+                if code == _CODE["max_steps"] and int(st.stats.nsteps) - steps0 < limit_steps:
+                    continue
+                if code != _CODE["success"]:
+                    break
+        except KeyboardInterrupt:
+            interrupted = True
+            self._collect_events()
+        finally:
+            if progress is True:
+                sys.stderr.write("\n")
+                sys.stderr.flush()
+        done = min(int(st.stats.nout) - out0, n_out)
+        status, message = self._describe(code, interrupted, done, n_out, limit_steps)
+        self.status, self.message = status, message
+        return yout, done, status, message
+
+    def _collect_events(self) -> None:
+        for hit in self._stepper.take_events():
+            ev = self._events[hit.index]
+            y = np.asarray(hit.y, dtype=np.float64)
+            self._records.append(EventRecord(
+                t=float(hit.t), z=y[:_NZ].copy(), kind=ev.kind, name=ev.name,
+                index=int(hit.index), direction=int(hit.direction), terminal=ev.terminal,
+                R1=y[contract.R1].reshape(3, 3).copy() if y.size >= _NY else None))
+
+    def _describe(self, code: int, interrupted: bool, n: int, n_out: int, limit_steps: int
+                  ) -> tuple[str, str]:
+        t = self.t
+        kept = f"{n} of {n_out} outputs kept"
+        if interrupted:
+            return "interrupted", f"interrupted (KeyboardInterrupt) at t = {t:.17g}; {kept}"
+        name = contract.STATUS_NAMES.get(code)
+        if name == "success":
+            return "success", f"{self._method}: {n_out} outputs, {self._stepper.stats.nsteps} steps"
+        if name == "event":
+            last = next((r for r in reversed(self._records) if r.terminal), None)
+            if last is not None and last.index == self._collision_index:
+                sep = float(np.linalg.norm(last.z[_ZGAMMA]))
+                return "collision", (
+                    f"collision: |Gamma| = {sep:.6g} reached min_separation = "
+                    f"{self._min_sep:.6g} at t = {t:.17g}; {kept}"
+                )
+            what = last.name if last is not None else "?"
+            return "event", f"terminal event {what!r} at t = {t:.17g}; {kept}"
+        if name == "max_steps":
+            return "max_steps", f"max_steps = {limit_steps} reached at t = {t:.17g}; {kept}"
+        if name == "nonfinite":
+            return "nonfinite", (
+                f"non-finite values (NaN/Inf) in the state or right-hand side after "
+                f"t = {t:.17g}; {kept}"
+            )
+        if name == "step_too_small":
+            return "step_too_small", (
+                f"step size too small (singularity?) at t = {t:.17g}; {kept}"
+            )
+        raise RuntimeError(
+            f"internal error: the {self._method} stepper returned status {code} ({name})"
+        )
+
+    def __repr__(self) -> str:
+        return (f"Integrator(method={self._method!r}, backend={self.backend!r}, t={self.t:.6g}, "
+                f"order={self._order}, attitude={self._attitude}, events={len(self._events)}, "
+                f"status={self.status!r})")
+
+
+def _check_max_steps(max_steps: Any) -> int:
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer) \
+            or max_steps < 1:
+        raise F2BPInputError(f"max_steps must be a positive integer, got {max_steps!r}")
+    return int(max_steps)
+
+
+def simulate(
+    z0: Any,
+    p: Any,
+    t_eval: Any,
+    *,
+    method: str = "dop853",
+    rtol: float = 1e-12,
+    atol: Any = 1e-12,
+    backend: str = "c",
+    h: float | None = None,
+    reconstruct: bool = False,
+    min_separation: float | None = None,
+    progress: bool | Callable[[float, float], Any] = False,
+    t0: float | None = None,
+    R1_0: Any = None,
+    splitting_order: int = 2,
+    max_steps: int = 10_000_000,
+    events: Sequence[Event] = (),
+    precision: str = "auto",
+    sequence: str = "romberg",
+) -> Solution:
+    """Integrate the F2BP from ``z0`` at ``t0`` (default ``t_eval[0]``) and return the outputs
+    at ``t_eval``: ``Integrator(z0, p, method, ..., attitude=reconstruct).propagate_grid(t_eval)``.
+
+    ``reconstruct``: also integrate body 1's inertial attitude R1 (dR1/dt = R1 hat(Omega1), the
+    generated attitude-augmented system; internal for splitting), in ``Solution.R1``.
+    ``min_separation``: stop (``status="collision"``) where ``|Gamma|`` falls to it.
+    ``progress``: True prints a progress line on stderr; a callable is called as
+    ``progress(t, fraction)`` between chunks (raising KeyboardInterrupt there stops the run like
+    Ctrl-C).  Other keywords: see :class:`Integrator`.
+    """
+    if method not in contract.METHODS:
+        raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
+    if backend not in contract.BACKENDS:
+        raise F2BPInputError(f"backend must be one of {contract.BACKENDS}, got {backend!r}")
+    backends.resolve_params(p)
+    check_state(z0)
+    t_eval, t0 = check_times(t_eval, t0)
+    integ = Integrator(z0, p, method, rtol=rtol, atol=atol, h=h, t0=t0, attitude=reconstruct,
+                       events=events, backend=backend, R1_0=R1_0,
+                       min_separation=min_separation, splitting_order=splitting_order,
+                       precision=precision, sequence=sequence, max_steps=max_steps)
+    return integ.propagate_grid(t_eval, progress=progress)
