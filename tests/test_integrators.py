@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from f2bp_sym.runtime.core import backends as B
+from oracles import pysteppers as PS
 from f2bp_sym.runtime.core import cbuild
 
 pytestmark = pytest.mark.skipif(
@@ -369,7 +370,7 @@ def test_dop853_c_matches_numpy_port(lib):
     st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [mu], y0, 0.0, rtol=1e-10, atol=1e-10,
                    t_end=T)
     _, yc = run(st, t)
-    py = B.PyDop853(f, y0, 0.0, rtol=1e-10, atol=1e-10, t_end=T)
+    py = PS.PyDop853(f, y0, 0.0, rtol=1e-10, atol=1e-10, t_end=T)
     _, yp = run(py, t, dim=6)
     assert (st.stats.nfev, st.stats.nsteps, st.stats.nreject) == (
         py.stats.nfev, py.stats.nsteps, py.stats.nreject)
@@ -378,14 +379,14 @@ def test_dop853_c_matches_numpy_port(lib):
 
 def test_dop853_coefficients_match_scipy():
     scipy_coef = pytest.importorskip("scipy.integrate._ivp.dop853_coefficients")
-    np.testing.assert_array_equal(B._A[:12], scipy_coef.A[:12])
-    np.testing.assert_array_equal(B._A[13:], scipy_coef.A[13:])
-    np.testing.assert_array_equal(B._B, scipy_coef.B)
-    np.testing.assert_array_equal(B._ER, scipy_coef.E5[:12])
-    np.testing.assert_array_equal(B._DD, scipy_coef.D)
+    np.testing.assert_array_equal(PS.DOP853_A[:12], scipy_coef.A[:12])
+    np.testing.assert_array_equal(PS.DOP853_A[13:], scipy_coef.A[13:])
+    np.testing.assert_array_equal(PS.DOP853_B, scipy_coef.B)
+    np.testing.assert_array_equal(PS.DOP853_ER, scipy_coef.E5[:12])
+    np.testing.assert_array_equal(PS.DOP853_DD, scipy_coef.D)
     e3 = np.zeros(13)
-    e3[:12] = B._B
-    e3[[0, 8, 11]] -= B._BHH
+    e3[:12] = PS.DOP853_B
+    e3[[0, 8, 11]] -= PS.DOP853_BHH
     np.testing.assert_array_equal(e3, scipy_coef.E3)
 
 
@@ -481,7 +482,7 @@ def test_rk4_c_matches_numpy_port_and_collision(lib):
     kw = dict(h=1e-3, min_sep=0.05, sep_index=0)
     st = B.CRK4(lib, ptr, [1.0], [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
     sc, yc = run(st, t)
-    py = B.PyRK4(f, [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
+    py = PS.PyRK4(f, [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
     sp, yp = run(py, t, dim=6)
     assert sc == sp == B.COLLISION
     assert st.stats.nout == py.stats.nout and st.stats.nsteps == py.stats.nsteps
@@ -658,7 +659,7 @@ def test_splitting_c_matches_numpy_port(lib, mac):
     t = np.linspace(0, 2.0, 11)
     for order in (2, 4):
         st, yc = _splitting(lib, p, z0, 0.05, order, t, R1_0=R1_0)
-        py = B.PySplitting(lambda z: mac(z, p), p, z0, 0.0, h=0.05, order=order, R1_0=R1_0)
+        py = PS.PySplitting(lambda z: mac(z, p), p, z0, 0.0, h=0.05, order=order, R1_0=R1_0)
         status, yp = run(py, t)
         assert status == B.SUCCESS
         assert py.stats.nfev == st.stats.nfev
@@ -689,7 +690,7 @@ def test_splitting_reconstructs_R1(lib):
         W1 = p[21:30].reshape(3, 3) @ lam
         return np.concatenate([out, np.cross(yy[21:].reshape(3, 3), W1).ravel()])
 
-    st = B.PyDop853(f, np.concatenate([z0, np.eye(3).ravel()]), 0.0, rtol=1e-12, atol=1e-12,
+    st = PS.PyDop853(f, np.concatenate([z0, np.eye(3).ravel()]), 0.0, rtol=1e-12, atol=1e-12,
                     t_end=2.0)
     _, yr = run(st, t, dim=30)
     assert np.abs(y[-1] - yr[-1]).max() < 1e-9
@@ -724,7 +725,7 @@ def test_sym3_eigen(lib):
         assert np.abs(Q.T @ Q - np.eye(3)).max() < 1e-14
         assert np.linalg.det(Q) > 0
         np.testing.assert_allclose(np.sort(d), np.linalg.eigvalsh(A), rtol=1e-13)
-        dp, Qp = B.sym3_eigen(A)
+        dp, Qp = PS.sym3_eigen(A)
         assert np.abs(dp - d).max() < 1e-14 and np.abs(Qp - Q).max() < 1e-14
     A = np.ascontiguousarray(np.diag([3.0, 1.0, 2.0]))
     lib.f2bp_sym3_eigen(A.ctypes.data, d.ctypes.data, Q.ctypes.data)

@@ -399,15 +399,18 @@ def test_simulate_reconstruct(standin, problem):
 
 
 def test_simulate_numpy_backend_matches_c(standin, problem):
+    """The NumPy backend integrates with SciPy's DOP853 (the fallback): same method and
+    tolerance as the C dop853, other steps, so the outputs agree to the tolerance."""
     z0, p = problem
     t = np.linspace(0, 1, 5)
-    for kw in (dict(), dict(method="rk4", h=0.01), dict(method="splitting", h=0.01)):
-        c = simulate(z0, p, t, backend="c", reconstruct=True, **kw)
-        n = simulate(z0, p, t, backend="numpy", reconstruct=True, **kw)
-        assert n.backend == "numpy" and c.backend == "c"
-        assert (c.nfev, c.nsteps) == (n.nfev, n.nsteps)
-        assert np.abs(c.z - n.z).max() < 1e-12
-        assert np.abs(c.R1 - n.R1).max() < 1e-12
+    c = simulate(z0, p, t, backend="c", reconstruct=True)
+    n = simulate(z0, p, t, backend="numpy", reconstruct=True)
+    assert n.backend == "numpy" and c.backend == "c"
+    assert np.abs(c.z - n.z).max() < 1e-10
+    assert np.abs(c.R1 - n.R1).max() < 1e-10
+    for kw in (dict(method="rk4", h=0.01), dict(method="splitting", h=0.01)):
+        with pytest.raises(F2BPInputError, match="needs backend='c'"):
+            simulate(z0, p, t, backend="numpy", **kw)
 
 
 @pytest.mark.parametrize("method,h", [("dop853", None), ("rk4", 0.002), ("splitting", 0.002)])
@@ -625,8 +628,7 @@ def test_generated_numpy_backend_simulate():
     t = np.linspace(0, 1, 3)
     c = simulate(z, p, t, backend="c")
     n = simulate(z, p, t, backend="numpy")
-    assert (c.nfev, c.nsteps) == (n.nfev, n.nsteps)
-    assert np.abs(c.z - n.z).max() < 1e-12
+    assert np.abs(c.z - n.z).max() < 1e-10
 
 
 def test_simulate_vector_atol(standin, problem):
@@ -644,7 +646,7 @@ def test_simulate_vector_atol(standin, problem):
     c = simulate(z0, p, t, rtol=1e-10, atol=loose)
     assert c.nsteps <= a.nsteps
     n = simulate(z0, p, t, rtol=1e-10, atol=loose, backend="numpy")
-    assert n.nsteps == c.nsteps and np.abs(n.z - c.z).max() < 1e-12
+    assert np.abs(n.z - c.z).max() < 1e-8
     with pytest.raises(F2BPInputError, match=r"atol\[3\] = 0.0"):
         simulate(z0, p, t, atol=np.r_[np.ones(3), 0.0, np.ones(17)])
     with pytest.raises(F2BPInputError, match="atol must be a scalar or have 21 entries"):
@@ -784,8 +786,8 @@ def test_import_is_lazy():
         "assert METHODS == ('dop853', 'gbs', 'rk4', 'splitting'); "
         "assert set(f2bp_sym.__all__) <= set(dir(f2bp_sym)); "
         "from f2bp_sym.runtime.core import backends as B; "
-        "assert 'f2bp_sym.runtime.core.pysteppers' not in sys.modules; "
-        "assert B.PyDop853.__module__ == 'f2bp_sym.runtime.core.pysteppers'; "
+        "assert 'f2bp_sym.runtime.core.fallback' not in sys.modules; "
+        "assert 'scipy' not in sys.modules; "
         "ns = {}; exec('from f2bp_sym import *', ns); assert 'simulate' in ns; print('ok')"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -13,10 +13,7 @@ Steppers (same interface for both backends, used by
 ``advance(t_eval, yout, step_limit)`` writes the outputs for the (remaining) sorted times into
 ``yout`` and returns a status code; the cumulative counters are in ``stepper.stats``.  The C
 steppers run the whole stepping loop in C (:class:`CDop853`, :class:`CRK4`, :class:`CSplitting`);
-the NumPy fallback (:class:`PyDop853`, :class:`PyRK4`, :class:`PySplitting`) is a line-by-line
-Python port of the same algorithms (same coefficients, step control and output rules), slow but
-without a compiler; it lives in :mod:`.pysteppers`, imported on first access to one of its names
-through this module.
+without a compiler the integrators run SciPy's DOP853 on the NumPy backend (:mod:`.fallback`).
 """
 
 from __future__ import annotations
@@ -30,16 +27,13 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from . import cbuild
 from .errors import F2BPInputError
 from .params import Params, nparams
-
-if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (module __getattr__)
-    from .pysteppers import PyDop853, PyRK4, PySplitting, sym3_eigen  # noqa: F401
 
 __all__ = [
     "BACKENDS",
@@ -52,9 +46,6 @@ __all__ = [
     "CSplitting",
     "GeneratedCodeMissing",
     "NumpyBackend",
-    "PyDop853",
-    "PyRK4",
-    "PySplitting",
     "StepStats",
     "build_integrator_library",
     "declare_integrators",
@@ -470,7 +461,8 @@ def get_backend(order: int, backend: str = "c") -> CBackend | NumpyBackend:
                 be = CBackend(order)
             except cbuild.CompilerNotFoundError as exc:
                 warnings.warn(
-                    f"f2bp_sym: {exc}; using the (slow) NumPy backend instead",
+                    f"f2bp_sym: {exc}; using the NumPy backend instead (the compiler-less "
+                    f"fallback: SciPy's DOP853 on the generated NumPy code, dop853 only)",
                     RuntimeWarning,
                     stacklevel=3,
                 )
@@ -632,19 +624,3 @@ class CSplitting(_CStepper):
         y = np.empty(30)
         self._lib.f2bp_splitting_current(_ptr(self._work), ctypes.addressof(t), _ptr(y))
         return t.value, y
-
-
-# ---- NumPy ports: in .pysteppers, imported on first use --------------------------------------
-
-
-def __getattr__(name: str) -> Any:
-    """``PyDop853``, ``PyRK4``, ``PySplitting``, ``sym3_eigen`` and the DOP853 coefficient tables
-    (``_A``, ``_B``, ...) live in :mod:`.pysteppers`, imported on first access."""
-    if not name.startswith("__"):
-        from . import pysteppers  # noqa: PLC0415
-
-        if hasattr(pysteppers, name):
-            value = getattr(pysteppers, name)
-            globals()[name] = value
-            return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -34,8 +34,9 @@ Methods (:data:`METHODS`):
 
 With ``backend="c"`` the stepping loop runs in C; Python calls it once per chunk (a step budget
 tuned to about 0.1 s of work), shows progress between chunks and catches Ctrl-C there
-(``status="interrupted"``, the outputs reached are kept).  ``backend="numpy"`` runs Python ports
-of the same steppers on the generated NumPy code: same algorithms, much slower.
+(``status="interrupted"``, the outputs reached are kept).  ``backend="numpy"`` (or ``"c"``
+without a C compiler) runs SciPy's DOP853 on the generated NumPy code (:mod:`.fallback`,
+``method="dop853"`` only): same method and tolerances, not the same steps, much slower.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from ...contract import STATUS_CODES
 from . import backends as B
 from .errors import F2BPInputError
 from .solution import Solution
@@ -376,8 +378,11 @@ def simulate(
     order, pvec = B.resolve_params(p)
     z0 = _check_z0(z0)
     t_eval, t0 = _check_times(t_eval, t0)
-    if method == "gbs" and backend != "c":
-        raise F2BPInputError(f"method 'gbs' needs backend='c', got backend={backend!r}")
+    if method != "dop853" and backend != "c":
+        raise F2BPInputError(
+            f"method {method!r} needs backend='c', got backend={backend!r} (the NumPy backend "
+            f"runs 'dop853' only: SciPy's DOP853 on the generated NumPy code)"
+        )
     if method in ("dop853", "gbs"):
         rtol = _positive("rtol", rtol)
         atol = _check_atol(atol, reconstruct)
@@ -430,6 +435,11 @@ def simulate(
     augmented = reconstruct and method != "splitting"
     y0 = np.concatenate([z0, r1.ravel()]) if augmented else z0
     is_c = isinstance(be, B.CBackend)
+    if not is_c and method != "dop853":
+        raise F2BPInputError(
+            f"method {method!r} needs a C compiler (none found); without one only 'dop853' "
+            f"runs (SciPy's DOP853 on the generated NumPy code)"
+        )
     if method == "dop853":
         kw = dict(rtol=rtol, atol=atol, t_end=t_end, h0=h or 0.0,
                   hmax=(t_end - t0) if t_end > t0 else 0.0, min_sep=min_sep, sep_index=15)
@@ -439,8 +449,15 @@ def simulate(
             if _dop853_mode[0] != "auto":
                 _set_dop853_precision(stepper, _dop853_mode[0])
         else:
+            from types import SimpleNamespace  # noqa: PLC0415
+
+            from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
+
             f = be.rhs_attitude_fn(pvec) if augmented else be.rhs_fn(pvec)
-            stepper = B.PyDop853(f, y0, t0, **kw)
+            floor = SimpleNamespace(kind="separation", value=min_sep, direction=-1,
+                                    terminal=True, normal=None, inplane=None)
+            stepper = ScipyDop853(f, y0, t0, rtol=rtol, atol=atol, t_end=t_end, h0=h or 0.0,
+                                  hmax=kw["hmax"], events=(floor,) if min_sep > 0 else ())
     elif method == "gbs":
         fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
         stepper = _CGBS(be.lib, fn, pvec, y0, t0, rtol=rtol, atol=atol, t_end=t_end,
@@ -448,18 +465,11 @@ def simulate(
                         min_sep=min_sep, sep_index=15)
     elif method == "rk4":
         kw = dict(h=h, min_sep=min_sep, sep_index=15)
-        if is_c:
-            fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
-            stepper = _CRK4(be.lib, fn, pvec, y0, t0, **kw)
-        else:
-            f = be.rhs_attitude_fn(pvec) if augmented else be.rhs_fn(pvec)
-            stepper = B.PyRK4(f, y0, t0, **kw)
+        fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
+        stepper = _CRK4(be.lib, fn, pvec, y0, t0, **kw)
     else:
         kw = dict(h=h, order=splitting_order, R1_0=r1, min_sep=min_sep)
-        if is_c:
-            stepper = B.CSplitting(be.lib, be.potential_ptr, pvec, z0, t0, **kw)
-        else:
-            stepper = B.PySplitting(be.potential_fn(pvec), pvec, z0, t0, **kw)
+        stepper = B.CSplitting(be.lib, be.potential_ptr, pvec, z0, t0, **kw)
 
     # ---- run in chunks (step budgets) of about 0.1 s
     n_out = t_eval.size
@@ -513,6 +523,8 @@ def simulate(
             f"outputs kept"
         )
     else:
+        if status == STATUS_CODES["event"]:  # the fallback's terminal min_separation event
+            status = B.COLLISION
         status_name = B.STATUS[status]
         if status == B.SUCCESS:
             message = f"{method}: {n_out} outputs, {st.nsteps} steps"

@@ -1,29 +1,60 @@
-"""NumPy ports of the C steppers (the fallback without a C compiler), and their coefficients.
+"""Python ports of the C steppers: the line-by-line reference the C is tested against.
 
-Line-by-line Python ports of the algorithms in ``csrc/f2bp_integrators.c`` (same coefficients,
-step control and output rules); slow, used by :class:`f2bp_sym.runtime.core.backends.NumpyBackend`
-runs of :func:`f2bp_sym.simulate`.  Split from :mod:`.backends` (which re-exports every name
-lazily, e.g. ``backends.PyDop853``) so that the C path does not compile or import this module.
+Ports of the algorithms in ``src/f2bp_sym/runtime/core/csrc/`` (same coefficients, step control,
+output rules and stop conditions, so that a test can compare step counts, evaluation counts and
+states with the C): :class:`PyDop853` (Dormand-Prince 8(5,3) with Hairer's step control and
+dense output), :class:`PyRK4`, :class:`PySplitting` (the Lie-group splitting, the only
+independent implementation of it besides the C) and :func:`sym3_eigen`.  They were the runtime's
+compiler-less fallback; the runtime now falls back to SciPy's DOP853
+(``f2bp_sym.runtime.core.fallback``) and nothing in ``src/`` imports this module.
+
+Unlike the other oracles this module shares numbers with the runtime on purpose: the status
+codes come from :mod:`f2bp_sym.contract` (pure Python, the interface of the C steppers).  The
+DOP853 tables are public (``DOP853_A`` ...) so that tests can compare them with SciPy's.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from .backends import (
-    BAD_INPUT,
-    COLLISION,
-    MAX_STEPS,
-    NONFINITE,
-    STEP_TOO_SMALL,
-    SUCCESS,
-    StepStats,
-)
-from .errors import F2BPInputError
+from f2bp_sym.contract import STATUS_CODES
 
-__all__ = ["PyDop853", "PyRK4", "PySplitting", "sym3_eigen"]
+__all__ = [
+    "DOP853_A",
+    "DOP853_B",
+    "DOP853_BHH",
+    "DOP853_DD",
+    "DOP853_ER",
+    "PyDop853",
+    "PyRK4",
+    "PySplitting",
+    "StepStats",
+    "sym3_eigen",
+]
+
+SUCCESS = STATUS_CODES["success"]
+COLLISION = STATUS_CODES["collision"]
+MAX_STEPS = STATUS_CODES["max_steps"]
+NONFINITE = STATUS_CODES["nonfinite"]
+STEP_TOO_SMALL = STATUS_CODES["step_too_small"]
+BAD_INPUT = STATUS_CODES["bad_input"]
+
+
+@dataclass
+class StepStats:
+    """Cumulative counters, as the C ``f2bp_stats``."""
+
+    nfev: int = 0
+    nsteps: int = 0
+    naccept: int = 0
+    nreject: int = 0
+    nout: int = 0
+    t: float = math.nan
+    status: int = SUCCESS
+
 
 # DOP853 coefficients [Hairer, Norsett, Wanner; dop853], same layout as in f2bp_integrators.c:
 # stage 0 = f(y), 1..11 = stages 2..12, 12 = f(y_new), 13..15 = extra stages of dense output.
@@ -119,6 +150,9 @@ _DD[3, _DENSE_COLS] = [
     0.10409964950896230045147246184e3, 0.29840293426660503123344363579e2,
     -0.43533456590011143754432175058e2, 0.96324553959188282948394950600e2,
     -0.39177261675615439165231486172e2, -0.14972683625798562581422125276e3]
+#: the DOP853 tables (stage matrix incl. the dense-output stages, weights, error weights of
+#: the 3rd- and 5th-order estimators, dense-output coefficients)
+DOP853_A, DOP853_B, DOP853_BHH, DOP853_ER, DOP853_DD = _A, _B, _BHH, _ER, _DD
 _SAFE, _FAC1, _FAC2 = 0.9, 0.333, 6.0
 _EPS = np.finfo(float).eps
 
@@ -418,7 +452,7 @@ class PySplitting:
         self.D1, self.Q1 = sym3_eigen(p[3:12])
         self.D2, self.Q2 = sym3_eigen(p[12:21])
         if not (np.all(self.D1 > 0) and np.all(self.D2 > 0) and p[1] > 0 and p[2] > 0):
-            raise F2BPInputError("splitting: masses and principal moments must be positive")
+            raise ValueError("splitting: masses and principal moments must be positive")
         self.m = p[1] * p[2] / (p[1] + p[2])
         R1 = np.eye(3) if R1_0 is None else np.asarray(R1_0, dtype=np.float64).reshape(3, 3)
         R = z0[:9].reshape(3, 3)
