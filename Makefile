@@ -37,8 +37,12 @@ derive: $(STAMP)
 check-generated: $(STAMP)
 	$(PY) derive/check_generated.py
 
+## lint: ruff, and the layer rules (import-linter contracts in pyproject.toml, and the AST
+## checks of tests/test_layers.py: lazy imports, module cycles, generated code, C includes)
 lint: $(STAMP)
-	$(PY) -m ruff check $(wildcard src tests derive benchmarks)
+	$(PY) -m ruff check $(wildcard src tests derive benchmarks tools)
+	$(VENV)/bin/lint-imports --no-cache
+	$(PY) -m pytest -q -p no:cacheprovider tests/test_layers.py
 
 ## test: drift check, lint, and the test suite (slow checks too under CI=true or F2BP_SLOW=1)
 test: $(STAMP)
