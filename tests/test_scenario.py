@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from f2bp_sym.contract import integral_indices
 from f2bp_sym.runtime.app.scenario import (
     G_SI,
     elements_to_state,
     ellipsoid_inertia,
-    ellipsoid_integrals,
     load_scenario,
     loads_scenario,
     rotation_from_euler,
@@ -24,6 +24,7 @@ from f2bp_sym.runtime.app.scenario import (
     state_to_elements,
 )
 from f2bp_sym.runtime.bodies.mesh import shipped_shape_path
+from f2bp_sym.runtime.bodies.shapes import ellipsoid_integrals
 from f2bp_sym.runtime.core.errors import F2BPInputError
 
 BODIES = """
@@ -150,21 +151,28 @@ def test_system_mass_split():
         scen(one.replace("1.0e10", "2.0e12"), ORBIT_CIRC, TIME)
 
 
-def test_ellipsoid_integrals():
+def test_ellipsoid_integrals_used_by_scenarios():
+    """Scenarios take a homogeneous ellipsoid's integrals from bodies.shapes: its degree-2
+    integrals agree with the scenario's inertia tensor (J = tr(I)/2 Id - I), degrees 3 and 4
+    with the closed forms m a^2 / 5, 3 m a^4 / 35, m a^2 b^2 / 35."""
     m, (a, b, c) = 7.0, (3.0, 2.0, 1.5)
-    T2 = ellipsoid_integrals(m, (a, b, c), 2)
-    assert list(T2) == [(2, 0, 0), (1, 1, 0), (1, 0, 1), (0, 2, 0), (0, 1, 1), (0, 0, 2)]
-    # J = int x x^T dm = tr(I)/2 Id - I
+    T = ellipsoid_integrals(a, b, c, order=4, mass=m)
     I = ellipsoid_inertia(m, (a, b, c))
     J = np.trace(I) / 2 * np.eye(3) - I
-    assert T2[(2, 0, 0)] == pytest.approx(J[0, 0]) == pytest.approx(m * a * a / 5)
-    assert T2[(0, 0, 2)] == pytest.approx(J[2, 2])
-    assert T2[(1, 1, 0)] == 0.0
-    T4 = ellipsoid_integrals(m, (a, b, c), 4)
-    assert T4[(4, 0, 0)] == pytest.approx(3 * m * a**4 / 35)
-    assert T4[(2, 2, 0)] == pytest.approx(m * a * a * b * b / 35)
-    assert all(v == 0 for v in ellipsoid_integrals(m, (a, b, c), 3).values())
-    assert ellipsoid_integrals(m, (a, b, c), 0) == {(0, 0, 0): pytest.approx(m)}
+    assert T[(2, 0, 0)] == pytest.approx(J[0, 0]) == pytest.approx(m * a * a / 5)
+    assert T[(0, 0, 2)] == pytest.approx(J[2, 2])
+    assert T[(1, 1, 0)] == 0.0
+    assert T[(4, 0, 0)] == pytest.approx(3 * m * a**4 / 35)
+    assert T[(2, 2, 0)] == pytest.approx(m * a * a * b * b / 35)
+    assert all(T[e] == 0 for e in integral_indices(3))
+    assert T[(0, 0, 0)] == pytest.approx(m)
+    # an order-4 scenario of two ellipsoids puts exactly these values into p
+    sc = scen("order = 4", BODIES.replace("radius = 400.0", "semi_axes = [420.0, 410.0, 310.0]"),
+              ORBIT_CIRC, TIME)
+    T1, _ = sc.integrals()
+    ref = ellipsoid_integrals(420.0, 410.0, 310.0, order=4, mass=sc.body1.mass)
+    assert list(T1) == [e for n in (3, 4) for e in integral_indices(n)]
+    assert T1 == {e: ref[e] for e in T1}
 
 
 # ------------------------------------------------------------------------------ orbits
@@ -547,17 +555,6 @@ def test_build_with_params():
     np.testing.assert_allclose(vec[3:12].reshape(3, 3), s.body1.inertia)
     np.testing.assert_allclose(vec[12:21].reshape(3, 3), s.body2.inertia)
     assert kw["method"] == "dop853" and kw["rtol"] == 1e-12
-
-
-def test_ellipsoid_integrals_match_shapes_module():
-    try:
-        from f2bp_sym.runtime.bodies import shapes
-    except ImportError:
-        pytest.skip("f2bp_sym.runtime.bodies.shapes is not available")
-    ref = shapes.ellipsoid_integrals(3.0, 2.0, 1.5, order=6, mass=7.0)
-    for n in range(7):
-        for ijk, val in ellipsoid_integrals(7.0, (3.0, 2.0, 1.5), n).items():
-            assert val == pytest.approx(ref[ijk], rel=1e-13, abs=1e-300), ijk
 
 
 # ------------------------------------------------------------------------------ polyhedral bodies
