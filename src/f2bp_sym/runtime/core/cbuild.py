@@ -17,6 +17,16 @@ is on disk, that library is used without running ``cc --version``; any change to
 flags or the compiler binary changes the fingerprint and takes the full path again.  Compilers
 whose executable does not determine their version text (scripts, ``ccache``-style wrappers)
 always take the full path.
+
+Libraries built at install time (``pip install .``, see ``setup.py``): :func:`library_inputs`
+is the one list of what the library of an order is compiled from (the generated
+``f2bp_oN.c``/``.h``, ``f2bp_contract.h`` when it exists, every ``*.c``/``*.h`` of the steppers'
+``csrc/``); :func:`prebuild` compiles it for each configured order into a folder with a
+``manifest.json`` naming each library and the :func:`inputs_digest` of its inputs, and
+:func:`prebuilt_library` returns such a library at run time only when the digest of the inputs
+the caller would compile is the recorded one (no compiler needed); otherwise the caller
+compiles (and caches) at first use as above.  This module imports the standard library alone,
+so the install-time hook loads it by file path without importing the package.
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ from __future__ import annotations
 import _thread
 import ctypes
 import functools
+import json
 import os
 import sys
 from collections.abc import Iterable, Sequence
@@ -38,10 +49,18 @@ __all__ = [
     "DEFAULT_FLAGS",
     "CompilerError",
     "CompilerNotFoundError",
+    "PREBUILT_DIR",
+    "PREBUILT_MANIFEST",
     "build_shared_library",
+    "c_folder_sources",
     "cache_dir",
     "find_compiler",
+    "inputs_digest",
+    "library_inputs",
     "load_library",
+    "package_folder",
+    "prebuild",
+    "prebuilt_library",
 ]
 
 DEFAULT_FLAGS: tuple[str, ...] = ("-O3", "-std=c99", "-fPIC", "-shared")
@@ -333,3 +352,140 @@ def load_library(path: Path | str) -> ctypes.CDLL:
             lib = ctypes.CDLL(key)
             _LOADED[key] = lib
         return lib
+
+
+# --------------------------------------------------------------------------------------------
+# libraries built at install time
+# --------------------------------------------------------------------------------------------
+
+#: where ``pip install .`` puts the libraries of the configured orders (``setup.py``)
+PREBUILT_DIR = Path(__file__).resolve().parent / "_lib"
+#: file name of the manifest of a folder of prebuilt libraries
+PREBUILT_MANIFEST = "manifest.json"
+#: version of the manifest layout and of :func:`inputs_digest` (bump when either changes)
+_PREBUILT_VERSION = 1
+
+TextSource = tuple[str, str]
+"""``(file name, C text)``"""
+
+
+def c_folder_sources(folder: Path | str) -> tuple[list[TextSource], list[TextSource]]:
+    """(sources, headers) of a folder of C code: every ``*.c`` and every ``*.h``, as
+    ``(file name, text)`` pairs sorted by name."""
+    folder = Path(folder)
+    return ([(f.name, f.read_text()) for f in sorted(folder.glob("*.c"))],
+            [(f.name, f.read_text()) for f in sorted(folder.glob("*.h"))])
+
+
+def package_folder(package: str) -> Path:
+    """The file-system folder of the (installed or editable) package ``package``; raises
+    FileNotFoundError when it has none (e.g. an installation in a zip archive)."""
+    import importlib.util  # noqa: PLC0415 - already loaded by the backends
+
+    spec = importlib.util.find_spec(package)
+    for folder in (spec.submodule_search_locations or ()) if spec is not None else ():
+        if os.path.isdir(folder):
+            return Path(folder)
+    raise FileNotFoundError(f"package {package} has no folder on the file system")
+
+
+def library_inputs(order: int, generated_dir: Path | str, csrc_dir: Path | str,
+                   ) -> tuple[list[TextSource], list[TextSource]]:
+    """(sources, headers) of the C library of mutual-potential order ``order``: the generated
+    ``f2bp_o{order}.c`` and every ``*.c`` of ``csrc_dir``; the generated ``f2bp_o{order}.h``,
+    ``f2bp_contract.h`` (when ``generated_dir`` has it) and every ``*.h`` of ``csrc_dir``.
+
+    The one definition of that list: the install-time build (:func:`prebuild`) and the
+    run-time backend both take it from here, so their :func:`inputs_digest` agree."""
+    gen = Path(generated_dir)
+    src, hdr = c_folder_sources(csrc_dir)
+    name = f"f2bp_o{order}"
+    own_hdr = [(f"{name}.h", (gen / f"{name}.h").read_text())]
+    contract = gen / "f2bp_contract.h"
+    if contract.is_file():
+        own_hdr.append((contract.name, contract.read_text()))
+    return [(f"{name}.c", (gen / f"{name}.c").read_text()), *src], [*own_hdr, *hdr]
+
+
+def inputs_digest(sources: Sequence[TextSource], headers: Sequence[TextSource],
+                  flags: Sequence[str] = DEFAULT_FLAGS) -> str:
+    """BLAKE2 digest of what a library is made from: platform and machine, the flags (with
+    ``$F2BP_SYM_CFLAGS``) and libraries, then every source and header (name and text).  The
+    compiler is not part of it: a library built by any C99 compiler with these flags serves."""
+    h = _fast_hash(digest_size=20)
+    all_flags = [*flags, *_extra_flags_from_env()]
+    for part in (str(_PREBUILT_VERSION), sys.platform, os.uname().machine,
+                 "\0".join(all_flags), "\0".join(LIBS)):
+        h.update(part.encode() + b"\1")
+    for group in (sources, headers):
+        for fname, text in group:
+            data = text.encode()
+            h.update(f"{fname}\0{len(data)}\1".encode())
+            h.update(data)
+        h.update(b"\2")
+    return h.hexdigest()
+
+
+_MANIFESTS: dict[str, dict] = {}
+
+
+def _read_manifest(folder: Path) -> dict:
+    key = str(folder)
+    manifest = _MANIFESTS.get(key)
+    if manifest is None:
+        try:
+            manifest = json.loads((folder / PREBUILT_MANIFEST).read_text())
+        except (OSError, ValueError):
+            manifest = {}
+        if not isinstance(manifest, dict) or manifest.get("version") != _PREBUILT_VERSION:
+            manifest = {}
+        _MANIFESTS[key] = manifest
+    return manifest
+
+
+def prebuilt_library(name: str, digest: str, folder: Path | str) -> Path | None:
+    """The library ``name`` of the prebuilt ``folder`` if its manifest records ``digest`` as
+    the digest of its inputs and the file is there; else None (compile at first use)."""
+    folder = Path(folder)
+    entry = _read_manifest(folder).get("libraries", {}).get(name)
+    if not isinstance(entry, dict) or entry.get("inputs") != digest:
+        return None
+    fname = entry.get("file")
+    if not isinstance(fname, str) or "/" in fname or not fname.endswith(".so"):
+        return None
+    path = folder / fname
+    return path if path.is_file() else None
+
+
+def prebuild(libraries: dict[str, tuple[Sequence[TextSource], Sequence[TextSource]]],
+             out_dir: Path | str, *, jobs: int | None = None) -> dict:
+    """Compile each ``name -> (sources, headers)`` of ``libraries`` with :data:`DEFAULT_FLAGS`
+    into ``out_dir/<name>.so`` (in parallel, ``jobs`` at a time) and write ``manifest.json``
+    (name -> file, :func:`inputs_digest`, flags, the compiler's first version line).
+
+    Returns the manifest.  Raises :class:`CompilerNotFoundError` without a compiler and
+    :class:`CompilerError` when a compilation fails (the install-time hook turns both into a
+    warning: the run time then compiles at first use)."""
+    from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415 - install time only
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cc = find_compiler()
+    version = _compiler_version(tuple(cc)).strip().splitlines()
+    all_flags = [*DEFAULT_FLAGS, *_extra_flags_from_env()]
+
+    def one(item: tuple[str, tuple[Sequence[TextSource], Sequence[TextSource]]]) -> dict:
+        name, (sources, headers) = item
+        read = [_read_source(s) for s in sources]
+        read_h = [_read_source(s) for s in headers]
+        _compile(name, cc, all_flags, [], read, read_h, out, out / f"{name}.so")
+        return {"file": f"{name}.so", "inputs": inputs_digest(sources, headers),
+                "flags": all_flags, "compiler": version[0] if version else cc[0]}
+
+    workers = max(1, min(len(libraries), jobs or os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        entries = dict(zip(libraries, pool.map(one, libraries.items()), strict=True))
+    manifest = {"version": _PREBUILT_VERSION, "libraries": entries}
+    (out / PREBUILT_MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    _MANIFESTS.pop(str(out), None)
+    return manifest

@@ -1,0 +1,107 @@
+"""Install-time build of the C libraries (the rest of the packaging is in pyproject.toml).
+
+``pip install .`` (a regular, non-editable install or ``pip wheel``) compiles, for each order of
+``[tool.f2bp-sym] orders``, the same shared library that ``CBackend`` would compile at first use
+(inputs from :func:`f2bp_sym.runtime.core.cbuild.library_inputs`, read from the files being
+installed) into ``f2bp_sym/runtime/core/_lib/`` with a ``manifest.json`` recording each
+library's input digest; at run time ``CBackend`` loads it when the digest of what it would
+compile is the recorded one, so the first ``f2bp simulate`` needs no compiler.  Without a C
+compiler (or when a compilation fails) the install still succeeds with a warning, and the run
+time compiles at first use as before.  Editable installs do not prebuild.
+
+The wheel then holds shared objects, so it is tagged for the platform (``py3-none-<platform>``:
+the libraries do not use the Python C API).
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib.util
+import tomllib
+import warnings
+from pathlib import Path
+from types import ModuleType
+
+from setuptools import setup
+from setuptools.command.bdist_wheel import bdist_wheel
+from setuptools.command.build_py import build_py
+
+ROOT = Path(__file__).resolve().parent
+#: package folders inside the build tree (see package-dir in pyproject.toml)
+CORE = Path("f2bp_sym", "runtime", "core")
+GENERATED = Path("f2bp_sym", "_generated")
+
+
+def _load_cbuild(path: Path) -> ModuleType:
+    """``cbuild.py`` loaded by file path (it imports the standard library alone; the package
+    itself needs NumPy, which the build environment does not have)."""
+    spec = importlib.util.spec_from_file_location("f2bp_sym_cbuild_at_install", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _transitional_glue(backends_py: Path) -> str | None:
+    """The C glue source (``_GLUE``, a format string in ``N``) that ``CBackend`` still appends
+    to its inputs while the attitude right-hand side is not generated code; None once
+    ``backends.py`` no longer has it.  (If the two ever disagree, the digests differ and the run
+    time compiles at first use: never a wrong library.)"""
+    for node in ast.parse(backends_py.read_text()).body:
+        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant)
+                and any(isinstance(t, ast.Name) and t.id == "_GLUE" for t in node.targets)):
+            return node.value.value
+    return None
+
+
+def configured_orders() -> list[int]:
+    """``[tool.f2bp-sym] orders`` of pyproject.toml."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    return [int(n) for n in config["tool"]["f2bp-sym"]["orders"]]
+
+
+class BuildPyWithLibraries(build_py):
+    """``build_py`` that also compiles the C library of every configured order."""
+
+    def run(self) -> None:
+        super().run()
+        if not getattr(self, "editable_mode", False):
+            self.build_libraries()
+
+    def build_libraries(self) -> None:
+        build = Path(self.build_lib)
+        cbuild = _load_cbuild(build / CORE / "cbuild.py")
+        glue = _transitional_glue(build / CORE / "backends.py")
+        libraries = {}
+        for order in configured_orders():
+            src, hdr = cbuild.library_inputs(order, build / GENERATED, build / CORE / "csrc")
+            if glue is not None:
+                src.append((f"f2bp_glue_o{order}.c", glue.format(N=order)))
+            libraries[f"f2bp_o{order}"] = (src, hdr)
+        out = build / CORE / "_lib"
+        print(f"f2bp-sym: compiling the C libraries of {', '.join(libraries)} into {out}",
+              flush=True)
+        try:
+            manifest = cbuild.prebuild(libraries, out)
+        except (cbuild.CompilerNotFoundError, cbuild.CompilerError) as exc:
+            warnings.warn(f"f2bp-sym: C libraries not built at install time ({exc}); they are "
+                          f"compiled at first use instead", stacklevel=1)
+            print(f"WARNING: f2bp-sym: C libraries not built at install time: {exc}",
+                  flush=True)
+            return
+        for name, entry in manifest["libraries"].items():
+            print(f"f2bp-sym: built {name} ({entry['file']}, inputs {entry['inputs'][:12]})")
+
+
+class PlatformWheel(bdist_wheel):
+    """A platform wheel (it carries shared libraries), for any Python 3: ``py3-none-<plat>``."""
+
+    def finalize_options(self) -> None:
+        super().finalize_options()
+        self.root_is_pure = False
+
+    def get_tag(self) -> tuple[str, str, str]:
+        _, _, plat = super().get_tag()
+        return "py3", "none", plat
+
+
+setup(cmdclass={"build_py": BuildPyWithLibraries, "bdist_wheel": PlatformWheel})
