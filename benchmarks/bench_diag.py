@@ -100,6 +100,7 @@ def chunking(setup: bc.Setup, orbits: float = 10, per_orbit: int = 2000,
     the middle of an output interval?  (`simulate` sizes its budgets by wall-clock time.)
     Uses the runtime's stepper classes directly; returns the block difference per method."""
     from f2bp_sym.runtime.core import backends as B
+    from f2bp_sym.runtime.core import steppers
 
     be = B.get_backend(2, "c")
     p = setup.params.vector
@@ -111,14 +112,13 @@ def chunking(setup: bc.Setup, orbits: float = 10, per_orbit: int = 2000,
         finals = []
         for lim in (0, chunk):
             if meth == "splitting":
-                st = B.CSplitting(be.lib, be.potential_ptr, p, setup.z0, 0.0, h=h, order=4,
-                                  R1_0=np.eye(3), min_sep=0.0)
+                st = steppers.Splitting(be.lib, be.potential_ptr, p, setup.z0, 0.0, h=h,
+                                        order=4, R1_0=np.eye(3))
             elif meth == "dop853":
-                st = B.CDop853(be.lib, be.rhs_ptr, p, setup.z0, 0.0, rtol=1e-12, atol=1e-12,
-                               t_end=t_end, h0=0.0, hmax=t_end, min_sep=0.0, sep_index=15)
+                st = steppers.Dop853(be.lib, be.rhs_ptr, p, setup.z0, 0.0, rtol=1e-12,
+                                     atol=1e-12, t_end=t_end, h0=0.0, hmax=t_end)
             else:
-                st = B.CRK4(be.lib, be.rhs_ptr, p, setup.z0, 0.0, h=h, min_sep=0.0,
-                            sep_index=15)
+                st = steppers.Rk4(be.lib, be.rhs_ptr, p, setup.z0, 0.0, h=h)
             yout = np.empty((t_eval.size, st.dim))
             while st.stats.nout < t_eval.size:
                 done = st.stats.nout

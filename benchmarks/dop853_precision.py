@@ -66,14 +66,13 @@ def reference(setup: bc.Setup, cache: Path) -> np.ndarray:
 
 def run_one(setup: bc.Setup, tol: float, mode: str, repeat: int) -> dict:
     import f2bp_sym
-    from f2bp_sym.runtime.core import integrate
 
     best, sol = np.inf, None
     for _ in range(repeat):
-        with integrate._dop853_precision(mode):
-            t0 = time.perf_counter()
-            sol = f2bp_sym.simulate(setup.z0, setup.params, setup.t_eval, rtol=tol, atol=tol)
-            best = min(best, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        sol = f2bp_sym.simulate(setup.z0, setup.params, setup.t_eval, rtol=tol, atol=tol,
+                                precision=mode)
+        best = min(best, time.perf_counter() - t0)
     return {"sol": sol, "wall": best}
 
 

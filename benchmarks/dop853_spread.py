@@ -31,7 +31,6 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     import f2bp_sym
-    from f2bp_sym.runtime.core import integrate
 
     setup = bc.didymos(100.0)
     ref = dp.reference(setup, bc.ROOT / "build" / "dop853_reference_100.npz")
@@ -45,9 +44,8 @@ def main(argv: list[str] | None = None) -> int:
             z0 = setup.z0.copy()
             z0[15] = z0[15] + k * np.spacing(z0[15])
             z0[19] = z0[19] + k * np.spacing(z0[19])
-            with integrate._dop853_precision(mode):
-                sol = f2bp_sym.simulate(z0, setup.params, setup.t_eval, rtol=args.tol,
-                                        atol=args.tol)
+            sol = f2bp_sym.simulate(z0, setup.params, setup.t_eval, rtol=args.tol,
+                                    atol=args.tol, precision=mode)
             errs.append(bc.block_rel_err(sol.z[-1], ref))
             shifts.append(bc.time_shift_split(sol.z[-1], ref, zdot_ref)[0])
         print(f"| {mode} | {' '.join(f'{e:.2g}' for e in errs)} | "

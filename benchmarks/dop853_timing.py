@@ -21,7 +21,6 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     import f2bp_sym
-    from f2bp_sym.runtime.core import integrate
 
     s = bc.didymos(100.0)
     f2bp_sym.rhs(s.z0, s.params)
@@ -32,8 +31,8 @@ def main(argv: list[str] | None = None) -> int:
         steps = {}
 
         def go(mode, tol=tol, steps=steps):
-            with integrate._dop853_precision(mode):
-                sol = f2bp_sym.simulate(s.z0, s.params, s.t_eval, rtol=tol, atol=tol)
+            sol = f2bp_sym.simulate(s.z0, s.params, s.t_eval, rtol=tol, atol=tol,
+                                    precision=mode)
             steps[mode] = sol.nsteps
 
         tm = bc.time_interleaved({m: (lambda m=m: go(m)) for m in ("plain", "compensated")},

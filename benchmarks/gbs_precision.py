@@ -34,26 +34,15 @@ SEQUENCES = ("harmonic", "bulirsch", "romberg")
 def run(setup: bc.Setup, method: str, tol: float, seq: str | None, repeat: int,
         z0: np.ndarray | None = None) -> tuple[object, float]:
     import f2bp_sym
-    from f2bp_sym.runtime.core import integrate
 
     z0 = setup.z0 if z0 is None else z0
     best, sol = np.inf, None
     for _ in range(repeat):
-        ctx = integrate._gbs_sequence(seq) if seq else _null()
-        with ctx:
-            t0 = time.perf_counter()
-            sol = f2bp_sym.simulate(z0, setup.params, setup.t_eval, method=method, rtol=tol,
-                                    atol=tol)
-            best = min(best, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        sol = f2bp_sym.simulate(z0, setup.params, setup.t_eval, method=method, rtol=tol,
+                                atol=tol, sequence=seq or "romberg")
+        best = min(best, time.perf_counter() - t0)
     return sol, best
-
-
-class _null:
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *a):
-        return False
 
 
 def main(argv: list[str] | None = None) -> int:

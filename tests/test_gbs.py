@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from oracles import analytic
 
-from f2bp_sym.runtime.core import backends as B
-from f2bp_sym.runtime.core import integrate as I
+from f2bp_sym import contract
+from f2bp_sym.runtime.core import cabi
+from f2bp_sym.runtime.core import steppers as S
 from f2bp_sym.runtime.core.errors import F2BPInputError
 
 pytestmark = pytest.mark.skipif(
@@ -38,12 +39,12 @@ SEQS = ("bulirsch", "harmonic", "romberg")
 
 @pytest.fixture(scope="module")
 def lib():
-    return B.build_integrator_library("f2bp_test_gbs", [("f2bp_gbs_test_kepler.c", KEPLER_C)])
+    return S.build_integrator_library("f2bp_test_gbs", [("f2bp_gbs_test_kepler.c", KEPLER_C)])
 
 
 def gbs(lib, y0, t_end, tol, seq="bulirsch"):
-    return I._CGBS(lib, B.function_pointer(lib, "f2bp_gbs_test_kepler"), [1.0], y0, 0.0,
-                   rtol=tol, atol=tol, t_end=t_end, sequence=seq)
+    return S.Gbs(lib, cabi.function_pointer(lib, "f2bp_gbs_test_kepler"), [1.0], y0, 0.0,
+                 rtol=tol, atol=tol, t_end=t_end, sequence=seq)
 
 
 def circular(a, phase):
@@ -74,7 +75,7 @@ def test_circular_kepler_final_state(lib, seq):
     t_end = 20 * 2 * math.pi / n
     st = gbs(lib, circular(a, ph), t_end, tol, seq)
     y = np.empty((2, 6))
-    assert st.advance(np.array([0.0, t_end]), y) == B.SUCCESS
+    assert st.advance(np.array([0.0, t_end]), y) == cabi.SUCCESS
     err = np.abs(y[-1, :3] - circular(a, ph + n * t_end)[:3]).max() / a
     assert err < 1e-11, (seq, err)
     assert st.stats.nsteps < 20 * 12  # few, long steps
@@ -84,9 +85,9 @@ def dense_error(lib, seq, hmax):
     t_end = 2 * 2 * math.pi
     t = np.linspace(0.0, t_end, 997)
     st = gbs(lib, circular(1.0, 0.0), t_end, 1e-15, seq)
-    st._opt.hmax = hmax
+    st.hmax = hmax
     y = np.empty((t.size, 6))
-    assert st.advance(t, y) == B.SUCCESS
+    assert st.advance(t, y) == cabi.SUCCESS
     exact = np.array([circular(1.0, ti) for ti in t])
     return np.abs(y[:, :3] - exact[:, :3]).max()
 
@@ -111,7 +112,7 @@ def test_dense_output_between_long_steps(lib, seq):
     t = np.linspace(0.0, t_end, 401)
     st = gbs(lib, circular(1.0, 0.0), t_end, tol, seq)
     y = np.empty((t.size, 6))
-    assert st.advance(t, y) == B.SUCCESS
+    assert st.advance(t, y) == cabi.SUCCESS
     exact = np.array([circular(1.0, ti) for ti in t])
     assert np.abs(y - exact).max() < 100 * tol * 4
     assert st.stats.nsteps < t.size  # not one step per output
@@ -135,7 +136,7 @@ def test_eccentric_kepler_against_analytic(lib, seq):
     t = np.linspace(0.0, t_end, 6)
     st = gbs(lib, y0, t_end, 1e-13, seq)
     y = np.empty((t.size, 6))
-    assert st.advance(t, y) == B.SUCCESS
+    assert st.advance(t, y) == cabi.SUCCESS
     pos, vel = analytic.kepler(y0[:3], y0[3:], 1.0, t)
     assert np.abs(y[:, :3] - pos).max() < 1e-9
     assert np.abs(y[:, 3:] - vel).max() < 1e-9
@@ -165,9 +166,9 @@ def test_local_errors_within_tolerance(lib, seq, tol):
             sk = tol + tol * np.maximum(np.abs(yp), np.abs(ex))
             worst = max(worst, math.sqrt(np.mean(((yc - ex) / sk) ** 2)))
         tp, yp = t, yc
-        if status == B.SUCCESS:
+        if status == cabi.SUCCESS:
             break
-        assert status == B.MAX_STEPS
+        assert status == cabi.MAX_STEPS
     assert worst < 1.5, worst
 
 
@@ -180,7 +181,7 @@ def test_error_falls_with_tolerance(lib):
     for tol in (1e-7, 1e-9, 1e-11):
         st = gbs(lib, y0, t_end, tol)
         y = np.empty((1, 6))
-        assert st.advance(np.array([t_end]), y) == B.SUCCESS
+        assert st.advance(np.array([t_end]), y) == cabi.SUCCESS
         errs.append(np.abs(y[0, :3] - pos[0]).max())
     assert errs[0] > 10 * errs[1] > 100 * errs[2], errs
 
@@ -192,8 +193,8 @@ def _chunked(make, t, budget):
     while st.stats.nout < t.size:
         k = st.stats.nout
         status = st.advance(t[k:], y[k:], step_limit=st.stats.nsteps + budget)
-        assert status in (B.SUCCESS, B.MAX_STEPS)
-        if status == B.MAX_STEPS and st.stats.t not in t:
+        assert status in (cabi.SUCCESS, cabi.MAX_STEPS)
+        if status == cabi.MAX_STEPS and st.stats.t not in t:
             inside += 1
     return y, st.stats, inside
 
@@ -229,7 +230,7 @@ def test_outputs_keep_the_trajectory(lib):
     for t in (np.array([0.0, t_end]), np.linspace(0.0, t_end, 500)):
         st = gbs(lib, y0, t_end, 1e-12)
         y = np.empty((t.size, 6))
-        assert st.advance(t, y) == B.SUCCESS
+        assert st.advance(t, y) == cabi.SUCCESS
         finals.append(y[-1])
         assert np.abs(y[-1] - ex).max() < 2e-9
     assert np.abs(finals[0] - finals[1]).max() < 2e-9
@@ -308,7 +309,7 @@ def test_collision_and_max_steps():
 def test_scenario_methods_match_simulate():
     from f2bp_sym.runtime.app import scenario
 
-    assert scenario.METHODS == I.METHODS
+    assert tuple(scenario.METHODS) == tuple(contract.METHODS)
 
 
 def test_scenario_with_gbs_runs():

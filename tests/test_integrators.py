@@ -14,10 +14,10 @@ import subprocess
 
 import numpy as np
 import pytest
-
-from f2bp_sym.runtime.core import backends as B
 from oracles import pysteppers as PS
-from f2bp_sym.runtime.core import cbuild
+
+from f2bp_sym.runtime.core import cabi, cbuild
+from f2bp_sym.runtime.core import steppers as S
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
@@ -190,11 +190,11 @@ void f2bp_test_mac_rhs(const double *z, const double *p, double *out)
 
 @pytest.fixture(scope="module")
 def lib():
-    return B.build_integrator_library("f2bp_test_problems", [("f2bp_test_problems.c", TEST_C)])
+    return S.build_integrator_library("f2bp_test_problems", [("f2bp_test_problems.c", TEST_C)])
 
 
 def fp(lib, name):
-    return B.function_pointer(lib, name)
+    return cabi.function_pointer(lib, name)
 
 
 def run(stepper, t, dim=None):
@@ -232,10 +232,10 @@ def kepler_y0(a, e, mu):
 def test_dop853_harmonic_oscillator(lib):
     w = 2.0
     t = np.linspace(0.0, 10.0, 101)
-    st = B.CDop853(lib, fp(lib, "f2bp_test_osc"), [w], [1.0, 0.0], 0.0, rtol=1e-13, atol=1e-13,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_osc"), [w], [1.0, 0.0], 0.0, rtol=1e-13, atol=1e-13,
                    t_end=t[-1])
     status, y = run(st, t)
-    assert status == B.SUCCESS
+    assert status == cabi.SUCCESS
     exact = np.c_[np.cos(w * t), -w * np.sin(w * t)]
     err = np.abs(y - exact).max()
     assert err < 2e-12, err
@@ -247,10 +247,10 @@ def test_dop853_kepler_ellipse(lib, e, bound):
     a, mu = 1.0, 1.0
     T = 2 * math.pi
     t = np.linspace(0.0, T, 257)
-    st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0,
                    rtol=1e-14, atol=1e-14, t_end=t[-1])
     status, y = run(st, t)
-    assert status == B.SUCCESS
+    assert status == cabi.SUCCESS
     err = np.abs(y - kepler_exact(t, a, e, mu)).max()
     assert err < bound, err
     s = st.stats
@@ -271,7 +271,7 @@ def test_dop853_as_accurate_as_scipy(lib):
     y0 = kepler_y0(a, e, mu)
     ex = kepler_exact(t, a, e, mu)
     for tol in (1e-8, 1e-11, 1e-13):
-        st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [mu], y0, 0.0, rtol=tol, atol=tol,
+        st = S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [mu], y0, 0.0, rtol=tol, atol=tol,
                        t_end=T)
         _, y = run(st, t)
         def f(_t, u):
@@ -287,7 +287,7 @@ def test_dop853_error_scales_with_tolerance(lib):
     t = np.array([0.0, 2 * math.pi])
     errs = []
     for tol in (1e-6, 1e-8, 1e-10, 1e-12):
-        st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0,
+        st = S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0,
                        rtol=tol, atol=tol, t_end=t[-1])
         _, y = run(st, t)
         errs.append(np.abs(y[-1] - kepler_exact(t[-1], a, e, mu)).max())
@@ -306,9 +306,9 @@ def test_dop853_dense_output_off_step(lib):
     few = np.array([0.0, T])
     rng = np.random.default_rng(1)
     many = np.sort(np.concatenate([few, rng.uniform(0, T, 2000)]))
-    st1 = B.CDop853(lib, ptr, [mu], y0, 0.0, rtol=1e-12, atol=1e-12, t_end=T)
+    st1 = S.Dop853(lib, ptr, [mu], y0, 0.0, rtol=1e-12, atol=1e-12, t_end=T)
     _, y1 = run(st1, few)
-    st2 = B.CDop853(lib, ptr, [mu], y0, 0.0, rtol=1e-12, atol=1e-12, t_end=T)
+    st2 = S.Dop853(lib, ptr, [mu], y0, 0.0, rtol=1e-12, atol=1e-12, t_end=T)
     _, y2 = run(st2, many)
     assert st1.stats.nsteps == st2.stats.nsteps
     assert st1.stats.naccept == st2.stats.naccept
@@ -324,7 +324,7 @@ def test_dop853_dense_output_off_step(lib):
 def test_dop853_stats_sanity(lib):
     a, e, mu = 1.0, 0.5, 1.0
     T = 2 * math.pi
-    st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0,
                    rtol=1e-10, atol=1e-10, t_end=T)
     run(st, np.array([T]))
     s = st.stats
@@ -333,7 +333,7 @@ def test_dop853_stats_sanity(lib):
     # 3 dense-output stages of the one step that contains an output (the last)
     assert s.nfev == 2 + 11 * s.nsteps + s.naccept + 3
     assert s.t == T
-    assert s.status == B.SUCCESS
+    assert s.status == cabi.SUCCESS
 
 
 def test_dop853_chunks_and_step_budgets_equal_one_call(lib):
@@ -342,15 +342,15 @@ def test_dop853_chunks_and_step_budgets_equal_one_call(lib):
     ptr = fp(lib, "f2bp_test_kepler")
     y0 = kepler_y0(a, e, mu)
     t = np.linspace(0, T, 41)
-    ref = B.CDop853(lib, ptr, [mu], y0, 0.0, rtol=1e-11, atol=1e-11, t_end=T)
+    ref = S.Dop853(lib, ptr, [mu], y0, 0.0, rtol=1e-11, atol=1e-11, t_end=T)
     _, yref = run(ref, t)
-    st = B.CDop853(lib, ptr, [mu], y0, 0.0, rtol=1e-11, atol=1e-11, t_end=T)
+    st = S.Dop853(lib, ptr, [mu], y0, 0.0, rtol=1e-11, atol=1e-11, t_end=T)
     y = np.empty((t.size, 6))
     ncalls = 0
     while st.stats.nout < t.size:
         k = st.stats.nout
         status = st.advance(t[k:k + 3], y[k:k + 3], step_limit=st.stats.nsteps + 7)
-        assert status in (B.SUCCESS, B.MAX_STEPS)
+        assert status in (cabi.SUCCESS, cabi.MAX_STEPS)
         ncalls += 1
     assert ncalls > 20
     np.testing.assert_array_equal(y, yref)
@@ -367,7 +367,7 @@ def test_dop853_c_matches_numpy_port(lib):
         r3 = np.linalg.norm(y[:3]) ** 3
         return np.concatenate([y[3:], -mu * y[:3] / r3])
 
-    st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [mu], y0, 0.0, rtol=1e-10, atol=1e-10,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [mu], y0, 0.0, rtol=1e-10, atol=1e-10,
                    t_end=T)
     _, yc = run(st, t)
     py = PS.PyDop853(f, y0, 0.0, rtol=1e-10, atol=1e-10, t_end=T)
@@ -395,10 +395,10 @@ def test_dop853_collision_keeps_partial_output(lib):
     t_coll = math.pi / (2 * math.sqrt(2))
     t = np.linspace(0, 2.0, 201)
     min_sep = 0.05
-    st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [1.0], [1.0, 0, 0, 0, 0, 0], 0.0,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [1.0], [1.0, 0, 0, 0, 0, 0], 0.0,
                    rtol=1e-10, atol=1e-10, t_end=t[-1], min_sep=min_sep, sep_index=0)
     status, y = run(st, t)
-    assert status == B.COLLISION
+    assert status == cabi.COLLISION
     n = st.stats.nout
     assert 0 < n < t.size
     r = np.linalg.norm(y[:, :3], axis=1)
@@ -416,10 +416,10 @@ def test_dop853_collision_keeps_partial_output(lib):
 
 def test_dop853_singularity_stops(lib):
     t = np.linspace(0, 2.0, 21)
-    st = B.CDop853(lib, fp(lib, "f2bp_test_blowup"), [0.0], [1.0], 0.0, rtol=1e-10,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_blowup"), [0.0], [1.0], 0.0, rtol=1e-10,
                    atol=1e-10, t_end=t[-1])
     status, y = run(st, t)
-    assert status in (B.NONFINITE, B.STEP_TOO_SMALL)
+    assert status in (cabi.NONFINITE, cabi.STEP_TOO_SMALL)
     n = st.stats.nout
     assert 10 <= n <= 11  # t = 0, 0.1, ..., 0.9 lie before the singularity at t = 1
     np.testing.assert_allclose(y[:10, 0], 1 / (1 - t[:10]), rtol=1e-8)
@@ -427,11 +427,11 @@ def test_dop853_singularity_stops(lib):
 
 
 def test_dop853_max_steps(lib):
-    st = B.CDop853(lib, fp(lib, "f2bp_test_osc"), [1.0], [1.0, 0.0], 0.0, rtol=1e-12,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_osc"), [1.0], [1.0, 0.0], 0.0, rtol=1e-12,
                    atol=1e-12, t_end=100.0)
     y = np.empty((2, 2))
     status = st.advance(np.array([0.0, 100.0]), y, step_limit=10)
-    assert status == B.MAX_STEPS
+    assert status == cabi.MAX_STEPS
     assert st.stats.nsteps == 10
     assert st.stats.nout == 1
 
@@ -445,7 +445,7 @@ def test_rk4_convergence_order(lib):
     t = np.array([0.0, T / 2, T])
     errs = []
     for h in (T / 800, T / 1600, T / 3200):
-        st = B.CRK4(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0, h=h)
+        st = S.Rk4(lib, fp(lib, "f2bp_test_kepler"), [mu], kepler_y0(a, e, mu), 0.0, h=h)
         _, y = run(st, t)
         errs.append(np.abs(y - kepler_exact(t, a, e, mu)).max())
         assert st.stats.nsteps == round(T / h)
@@ -459,14 +459,14 @@ def test_rk4_output_rule(lib):
     w = 1.0
     t = np.array([0.0, 0.25, 0.3, 1.0, 1.0, 2.05])
     h = 0.1
-    st = B.CRK4(lib, fp(lib, "f2bp_test_osc"), [w], [1.0, 0.0], 0.0, h=h)
+    st = S.Rk4(lib, fp(lib, "f2bp_test_osc"), [w], [1.0, 0.0], 0.0, h=h)
     _, y = run(st, t)
     expected = sum(max(1, math.ceil(d / h - 1e-9)) for d in np.diff(t) if d > 0)
     assert st.stats.nsteps == expected
     np.testing.assert_allclose(y[:, 0], np.cos(t), atol=1e-5)
     np.testing.assert_array_equal(y[3], y[4])
     # on-grid outputs: steps are exactly h
-    st = B.CRK4(lib, fp(lib, "f2bp_test_osc"), [w], [1.0, 0.0], 0.0, h=0.01)
+    st = S.Rk4(lib, fp(lib, "f2bp_test_osc"), [w], [1.0, 0.0], 0.0, h=0.01)
     run(st, np.arange(0, 101) * 0.01)
     assert st.stats.nsteps == 100
 
@@ -480,11 +480,11 @@ def test_rk4_c_matches_numpy_port_and_collision(lib):
         return np.concatenate([y[3:], -y[:3] / r3])
 
     kw = dict(h=1e-3, min_sep=0.05, sep_index=0)
-    st = B.CRK4(lib, ptr, [1.0], [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
+    st = S.Rk4(lib, ptr, [1.0], [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
     sc, yc = run(st, t)
     py = PS.PyRK4(f, [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
     sp, yp = run(py, t, dim=6)
-    assert sc == sp == B.COLLISION
+    assert sc == sp == cabi.COLLISION
     assert st.stats.nout == py.stats.nout and st.stats.nsteps == py.stats.nsteps
     assert np.abs(yc - yp).max() < 1e-12
     assert np.all(np.linalg.norm(yc[:, :3], axis=1) >= 0.05)
@@ -590,17 +590,17 @@ def test_mac_potential_derivatives(lib, mac):
 
 
 def _splitting(lib, p, z0, h, order, t, **kw):
-    st = B.CSplitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=h, order=order, **kw)
+    st = S.Splitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=h, order=order, **kw)
     status, y = run(st, t)
-    assert status == B.SUCCESS
+    assert status == cabi.SUCCESS
     return st, y
 
 
 def _reference(lib, p, z0, t):
-    st = B.CDop853(lib, fp(lib, "f2bp_test_mac_rhs"), p, z0, 0.0, rtol=1e-13, atol=1e-13,
+    st = S.Dop853(lib, fp(lib, "f2bp_test_mac_rhs"), p, z0, 0.0, rtol=1e-13, atol=1e-13,
                    t_end=t[-1])
     status, y = run(st, t)
-    assert status == B.SUCCESS
+    assert status == cabi.SUCCESS
     return y
 
 
@@ -661,7 +661,7 @@ def test_splitting_c_matches_numpy_port(lib, mac):
         st, yc = _splitting(lib, p, z0, 0.05, order, t, R1_0=R1_0)
         py = PS.PySplitting(lambda z: mac(z, p), p, z0, 0.0, h=0.05, order=order, R1_0=R1_0)
         status, yp = run(py, t)
-        assert status == B.SUCCESS
+        assert status == cabi.SUCCESS
         assert py.stats.nfev == st.stats.nfev
         assert np.abs(yc - yp).max() < 1e-12
         np.testing.assert_allclose(yc[0, 21:], R1_0.ravel(), atol=1e-15)
@@ -701,10 +701,10 @@ def test_splitting_collision(lib):
     z0 = mac_state(p)
     z0[18:21] *= 0.05  # almost radial fall
     t = np.linspace(0, 20, 201)
-    st = B.CSplitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=0.01,
+    st = S.Splitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=0.01,
                       min_sep=1.5)
     status, y = run(st, t)
-    assert status == B.COLLISION
+    assert status == cabi.COLLISION
     assert 0 < st.stats.nout < t.size
     assert np.all(np.linalg.norm(y[:, 15:18], axis=1) >= 1.5)
 
@@ -734,19 +734,29 @@ def test_sym3_eigen(lib):
 
 
 def test_integrators_compile_pedantic(tmp_path):
+    """Every C source of the steppers compiles with -std=c99 -pedantic -Wall -Wextra -Werror,
+    and exports only f2bp_-prefixed symbols."""
     cc = cbuild.find_compiler()
-    src = B.CSRC / "f2bp_integrators.c"
-    res = subprocess.run(
-        [*cc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-c", str(src),
-         "-o", str(tmp_path / "x.o")],
-        capture_output=True, text=True,
-    )
-    assert res.returncode == 0, res.stderr
-    nm = shutil.which("nm")
-    if nm:
-        out = subprocess.run([nm, "-g", "--defined-only", str(tmp_path / "x.o")],
-                             capture_output=True, text=True).stdout
-        names = [line.split()[-1] for line in out.splitlines() if line.strip()]
+    sources, headers = S.integrator_sources()
+    assert {"f2bp_dop853.c", "f2bp_gbs.c", "f2bp_rk4.c", "f2bp_splitting.c"} <= {
+        name for name, _ in sources}
+    for name, text in headers:
+        (tmp_path / name).write_text(text)
+    names = []
+    for name, _ in sources:
+        obj = tmp_path / (name + ".o")
+        res = subprocess.run(
+            [*cc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2",
+             "-I", str(tmp_path), "-c", str(S.CSRC / name), "-o", str(obj)],
+            capture_output=True, text=True,
+        )
+        assert res.returncode == 0, (name, res.stderr)
+        nm = shutil.which("nm")
+        if nm:
+            out = subprocess.run([nm, "-g", "--defined-only", str(obj)],
+                                 capture_output=True, text=True).stdout
+            names += [line.split()[-1] for line in out.splitlines() if line.strip()]
+    if shutil.which("nm"):
         assert names and all(n.lstrip("_").startswith("f2bp_") for n in names), names
 
 
@@ -787,8 +797,8 @@ def _chunked(make, t, budget):
     while st.stats.nout < t.size:
         k = st.stats.nout
         status = st.advance(t[k:], y[k:], step_limit=st.stats.nsteps + budget)
-        assert status in (B.SUCCESS, B.MAX_STEPS)
-        if status == B.MAX_STEPS and st.stats.t not in t:
+        assert status in (cabi.SUCCESS, cabi.MAX_STEPS)
+        if status == cabi.MAX_STEPS and st.stats.t not in t:
             inside += 1
     return y, st.stats, inside
 
@@ -798,14 +808,12 @@ def _chunked(make, t, budget):
 def test_chunk_boundaries_do_not_change_results(lib, method):
     """The same run in one call, in budgets of 7 steps and of 1000 steps: bit-identical
     outputs and statistics (the fixed-step grid of an output interval is kept across calls)."""
-    from f2bp_sym.runtime.core import integrate as I
-
     t = np.arange(0, 31) * 0.137  # 14 (rk4, splitting) steps per output interval at h = 0.01
     if method == "rk4":
         y0 = kepler_y0(1.0, 0.5, 1.0)
 
         def make():
-            return I._CRK4(lib, fp(lib, "f2bp_test_kepler"), [1.0], y0, 0.0, h=0.01)
+            return S.Rk4(lib, fp(lib, "f2bp_test_kepler"), [1.0], y0, 0.0, h=0.01)
     elif method.startswith("splitting"):
         Q = rotation([0.4, 0.1, -0.7])
         p = mac_params(Q @ np.diag([0.3, 0.4, 0.5]) @ Q.T, (0.2, 0.25, 0.33))
@@ -813,17 +821,15 @@ def test_chunk_boundaries_do_not_change_results(lib, method):
         order = int(method[-1])
 
         def make():
-            return B.CSplitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=0.01,
+            return S.Splitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=0.01,
                                 order=order)
     else:
         y0 = kepler_y0(1.0, 0.5, 1.0)
         mode = method.split("_")[1]
 
         def make():
-            st = B.CDop853(lib, fp(lib, "f2bp_test_kepler"), [1.0], y0, 0.0, rtol=1e-14,
-                           atol=1e-14, t_end=t[-1])
-            I._set_dop853_precision(st, mode)
-            return st
+            return S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [1.0], y0, 0.0, rtol=1e-14,
+                            atol=1e-14, t_end=t[-1], precision=mode)
 
     y1, s1, _ = _chunked(make, t, 10**9)
     for budget in (7, 1000):

@@ -22,7 +22,7 @@ from test_integrators import TEST_C, casimir, mac_params, mac_state, rotation
 import f2bp_sym
 from f2bp_sym import METHODS, F2BPInputError, Params, simulate
 from f2bp_sym.runtime.core import backends as B
-from f2bp_sym.runtime.core import cbuild
+from f2bp_sym.runtime.core import cabi, cbuild, steppers
 from f2bp_sym.runtime.core.integrate import Solution
 from f2bp_sym.runtime.core.params import integral_indices, nparams
 from f2bp_sym.runtime.core.solution import inertial_attitudes, inertial_positions
@@ -226,23 +226,23 @@ class _Funcs:
 def standin_lib():
     if not HAS_CC:
         pytest.skip("no C compiler")
-    src, hdr = B.integrator_sources()
+    src, hdr = steppers.integrator_sources()
     path = cbuild.build_shared_library(
         "f2bp_test_standin",
         [("test_problems.c", TEST_C), ("o99.c", O99_C), *src,
          ("glue99.c", B._GLUE.format(N=99))],
         headers=[("f2bp_o99.h", O99_H), *hdr],
     )
-    return B.declare_integrators(cbuild.load_library(path))
+    return cabi.declare(cbuild.load_library(path))
 
 
 class StandinC(B.CBackend):
     def __init__(self, lib):  # noqa: D107 - no compilation: the library is given
         self.order, self.nparams, self.lib = 2, 39, lib
         self.funcs = _Funcs(lib)
-        self.rhs_ptr = B.function_pointer(lib, "f2bp_o99_rhs")
-        self.potential_ptr = B.function_pointer(lib, "f2bp_o99_potential")
-        self.rhs_attitude_ptr = B.function_pointer(lib, "f2bp_glue_o99_rhs_attitude")
+        self.rhs_ptr = cabi.function_pointer(lib, "f2bp_o99_rhs")
+        self.potential_ptr = cabi.function_pointer(lib, "f2bp_o99_potential")
+        self.rhs_attitude_ptr = cabi.function_pointer(lib, "f2bp_glue_o99_rhs_attitude")
 
     def evaluate(self, name, z, p):
         return getattr(self.funcs, name)(z, p)
@@ -470,13 +470,13 @@ def test_simulate_chunking_does_not_change_result(standin, problem, monkeypatch)
     t = np.linspace(0, 20, 41)
     a = simulate(z0, p, t)
     calls = []
-    orig = B.CDop853.advance
+    orig = steppers.Dop853.advance
 
     def small(self, t_eval, yout, step_limit=0):
         calls.append(1)
         return orig(self, t_eval, yout, min(step_limit, self.stats.nsteps + 3))
 
-    monkeypatch.setattr(B.CDop853, "advance", small)
+    monkeypatch.setattr(steppers.Dop853, "advance", small)
     b = simulate(z0, p, t)
     assert len(calls) > 10
     np.testing.assert_array_equal(a.z, b.z)

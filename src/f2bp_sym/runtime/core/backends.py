@@ -1,19 +1,17 @@
-"""Backends: the generated NumPy and C code, and the time steppers that drive them.
+"""Backends: the generated NumPy and C code.
 
 * :class:`NumpyBackend` imports ``f2bp_sym._generated.f2bp_o{N}_numpy``.
 * :class:`CBackend` compiles ``f2bp_o{N}.c`` (found in the folder of the package
-  ``f2bp_sym._generated``, else with :mod:`importlib.resources`) together with
-  ``csrc/f2bp_integrators.c`` and a small glue source (the attitude-augmented right-hand
-  side) into one shared library per order (:mod:`.cbuild`, cached), loaded with ctypes.
+  ``f2bp_sym._generated``, else with :mod:`importlib.resources`) together with the integrator
+  sources of ``csrc/`` (:func:`~f2bp_sym.runtime.core.steppers.integrator_sources`) and a small
+  glue source (the attitude-augmented right-hand side) into one shared library per order
+  (:mod:`.cbuild`, cached), loaded with ctypes.
 * :func:`get_backend` returns a cached backend; ``"c"`` falls back to ``"numpy"`` with a one-line
   warning when no C compiler is available (a failing compilation is raised, never hidden).
 
-Steppers (same interface for both backends, used by
-:func:`f2bp_sym.runtime.core.integrate.simulate`):
-``advance(t_eval, yout, step_limit)`` writes the outputs for the (remaining) sorted times into
-``yout`` and returns a status code; the cumulative counters are in ``stepper.stats``.  The C
-steppers run the whole stepping loop in C (:class:`CDop853`, :class:`CRK4`, :class:`CSplitting`);
-without a compiler the integrators run SciPy's DOP853 on the NumPy backend (:mod:`.fallback`).
+The C steppers that drive a :class:`CBackend`'s functions are in :mod:`.steppers` (the whole
+stepping loop runs in C); without a compiler the integrators run SciPy's DOP853 on the NumPy
+backend (:mod:`.fallback`).
 """
 
 from __future__ import annotations
@@ -22,18 +20,17 @@ import _thread
 import ctypes
 import importlib
 import importlib.util
-import math
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 import numpy as np
 
-from . import cbuild
+from . import cabi, cbuild
 from .errors import F2BPInputError
 from .params import Params, nparams
+from .steppers import integrator_sources
 
 __all__ = [
     "BACKENDS",
@@ -41,18 +38,10 @@ __all__ = [
     "NSTATE",
     "STATUS",
     "CBackend",
-    "CDop853",
-    "CRK4",
-    "CSplitting",
     "GeneratedCodeMissing",
     "NumpyBackend",
-    "StepStats",
-    "build_integrator_library",
-    "declare_integrators",
     "evaluate",
-    "function_pointer",
     "get_backend",
-    "integrator_sources",
     "resolve_params",
 ]
 
@@ -79,7 +68,6 @@ STATUS = {
     BAD_INPUT: "bad_input",
 }
 
-CSRC = Path(__file__).resolve().parent / "csrc"
 GENERATED_PACKAGE = "f2bp_sym._generated"
 
 
@@ -140,36 +128,8 @@ def evaluate(name: str, z: Any, p: Any, backend: str = "c") -> Any:
 # --------------------------------------------------------------------------------------------
 
 
-class _CStats(ctypes.Structure):
-    _fields_ = [
-        ("nfev", ctypes.c_long),
-        ("nsteps", ctypes.c_long),
-        ("naccept", ctypes.c_long),
-        ("nreject", ctypes.c_long),
-        ("nout", ctypes.c_long),
-        ("t", ctypes.c_double),
-        ("status", ctypes.c_int),
-    ]
-
-
-class _COptions(ctypes.Structure):
-    _fields_ = [
-        ("rtol", ctypes.c_double),
-        ("atol", ctypes.c_double),
-        ("h", ctypes.c_double),
-        ("hmax", ctypes.c_double),
-        ("t_end", ctypes.c_double),
-        ("min_sep", ctypes.c_double),
-        ("sep_index", ctypes.c_long),
-        ("max_steps", ctypes.c_long),
-        ("order", ctypes.c_int),
-        ("atol_vec", ctypes.c_void_p),
-    ]
-
-
 _VP = ctypes.c_void_p
 _L = ctypes.c_long
-_D = ctypes.c_double
 
 
 def _ptr(arr: np.ndarray) -> int:
@@ -177,61 +137,6 @@ def _ptr(arr: np.ndarray) -> int:
     if arr.dtype != np.float64 or not arr.flags.c_contiguous:
         raise TypeError("internal error: expected a C-contiguous float64 array")
     return arr.ctypes.data
-
-
-def _wptr(arr: np.ndarray) -> int:
-    if not arr.flags.writeable:
-        raise TypeError("internal error: output array is read-only")
-    return _ptr(arr)
-
-
-def declare_integrators(lib: ctypes.CDLL) -> ctypes.CDLL:
-    """Declare the argument types of the f2bp_integrators.c entry points in ``lib``."""
-    if getattr(lib, "_f2bp_integrators_declared", False):
-        return lib
-    opt_p = ctypes.POINTER(_COptions)
-    st_p = ctypes.POINTER(_CStats)
-    sigs = {
-        "f2bp_dop853_work_size": (_L, [_L]),
-        "f2bp_dop853_init": (ctypes.c_int, [_VP, _L, _D, _VP]),
-        "f2bp_dop853_run": (ctypes.c_int, [_VP, _VP, _VP, _L, _VP, _L, _VP, opt_p, st_p]),
-        "f2bp_dop853_current": (None, [_VP, _L, _VP, _VP]),
-        "f2bp_rk4_run": (ctypes.c_int, [_VP, _VP, _L, _VP, _VP, _VP, _L, _VP, opt_p, st_p]),
-        "f2bp_splitting_work_size": (_L, []),
-        "f2bp_splitting_init": (ctypes.c_int, [_VP, _VP, _VP, _VP, _D]),
-        "f2bp_splitting_run": (ctypes.c_int, [_VP, _VP, _VP, _VP, _L, _VP, opt_p, st_p]),
-        "f2bp_splitting_current": (None, [_VP, _VP, _VP]),
-        "f2bp_sym3_eigen": (None, [_VP, _VP, _VP]),
-    }
-    for name, (res, args) in sigs.items():
-        fn = getattr(lib, name)
-        fn.restype = res
-        fn.argtypes = args
-    lib._f2bp_integrators_declared = True
-    return lib
-
-
-def function_pointer(lib: ctypes.CDLL, name: str) -> int:
-    """Address of the C function ``name`` in ``lib`` (to pass as an f2bp_rhs_fn)."""
-    return ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
-
-
-def integrator_sources() -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
-    """(sources, headers) of the integrators as ``(file name, text)`` pairs."""
-    src = [("f2bp_integrators.c", (CSRC / "f2bp_integrators.c").read_text())]
-    hdr = [("f2bp_integrators.h", (CSRC / "f2bp_integrators.h").read_text())]
-    return src, hdr
-
-
-def build_integrator_library(
-    name: str, extra_sources: list[tuple[str, str]] | tuple = (), extra_headers=()
-) -> ctypes.CDLL:
-    """Compile the integrators with extra sources (e.g. a test right-hand side) and load them."""
-    src, hdr = integrator_sources()
-    path = cbuild.build_shared_library(
-        name, [*src, *extra_sources], headers=[*hdr, *extra_headers]
-    )
-    return declare_integrators(cbuild.load_library(path))
 
 
 # --------------------------------------------------------------------------------------------
@@ -368,19 +273,16 @@ class CBackend:
         self.order = order
         self.nparams = nparams(order)
         N = order
-        try:  # the one source list, shared with the install-time build (cbuild.prebuild)
-            src, hdr = cbuild.library_inputs(N, cbuild.package_folder(GENERATED_PACKAGE), CSRC)
-        except FileNotFoundError as exc:
-            raise GeneratedCodeMissing(f"generated C code of order {N} not found in "
-                                       f"{GENERATED_PACKAGE}: run `make derive` ({exc})") from None
-        src.append((f"f2bp_glue_o{N}.c", _GLUE.format(N=N)))
-        # built by `pip install .` from these very inputs? then no compiler is needed
-        path = cbuild.prebuilt_library(f"f2bp_o{N}", cbuild.inputs_digest(src, hdr),
-                                       cbuild.PREBUILT_DIR)
-        if path is None:  # compile at first use (cached)
-            cbuild.find_compiler()  # CompilerNotFoundError first: the caller falls back to NumPy
-            path = cbuild.build_shared_library(f"f2bp_o{N}", src, headers=hdr)
-        self.lib = declare_integrators(cbuild.load_library(path))
+        cbuild.find_compiler()  # CompilerNotFoundError first: the caller falls back to NumPy
+        csrc = _generated_text(f"f2bp_o{N}.c")
+        chdr = _generated_text(f"f2bp_o{N}.h")
+        isrc, ihdr = integrator_sources()
+        path = cbuild.build_shared_library(
+            f"f2bp_o{N}",
+            [(f"f2bp_o{N}.c", csrc), *isrc, (f"f2bp_glue_o{N}.c", _GLUE.format(N=N))],
+            headers=[(f"f2bp_o{N}.h", chdr), *ihdr],
+        )
+        self.lib = cabi.declare(cbuild.load_library(path))
         self._fn = {}
         self._scalar = {}
         self._batch = {}
@@ -397,9 +299,9 @@ class CBackend:
             bfn.restype = None
             bfn.argtypes = [_L, _VP, _VP, _VP]
             self._batch[fname] = bfn
-        self.rhs_ptr = function_pointer(self.lib, f"f2bp_o{N}_rhs")
-        self.potential_ptr = function_pointer(self.lib, f"f2bp_o{N}_potential")
-        self.rhs_attitude_ptr = function_pointer(self.lib, f"f2bp_glue_o{N}_rhs_attitude")
+        self.rhs_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_rhs")
+        self.potential_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_potential")
+        self.rhs_attitude_ptr = cabi.function_pointer(self.lib, f"f2bp_glue_o{N}_rhs_attitude")
 
     #: (parameter array, ctypes pointer to its data) of the last read-only p (a Params vector)
     _p_last: tuple[np.ndarray, ctypes.c_void_p] | None = None
@@ -473,157 +375,3 @@ def get_backend(order: int, backend: str = "c") -> CBackend | NumpyBackend:
                 _BACKENDS[(order, "numpy")] = be
         _BACKENDS[key] = be
         return be
-
-
-# --------------------------------------------------------------------------------------------
-# steppers
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass
-class StepStats:
-    nfev: int = 0
-    nsteps: int = 0
-    naccept: int = 0
-    nreject: int = 0
-    nout: int = 0
-    t: float = math.nan
-    status: int = SUCCESS
-
-
-def _options(**kw: Any) -> _COptions:
-    opt = _COptions()
-    opt.rtol = kw.get("rtol", 0.0)
-    opt.atol = kw.get("atol", 0.0)
-    opt.h = kw.get("h", 0.0) or 0.0
-    opt.hmax = kw.get("hmax", 0.0) or 0.0
-    opt.t_end = kw.get("t_end", math.inf)
-    opt.min_sep = kw.get("min_sep", 0.0) or 0.0
-    opt.sep_index = kw.get("sep_index", -1)
-    opt.max_steps = 0
-    opt.order = kw.get("order", 2)
-    return opt
-
-
-class _CStepper:
-    dim: int
-
-    def __init__(self, lib: ctypes.CDLL, p: np.ndarray) -> None:
-        self._lib = declare_integrators(lib)
-        self._p = np.ascontiguousarray(p, dtype=np.float64)
-        self._stats = _CStats()
-        self._stats.t = math.nan
-
-    @property
-    def stats(self) -> StepStats:
-        s = self._stats
-        return StepStats(s.nfev, s.nsteps, s.naccept, s.nreject, s.nout, s.t, s.status)
-
-    def _prep(self, t_eval: np.ndarray, yout: np.ndarray, step_limit: int) -> np.ndarray:
-        t_eval = np.ascontiguousarray(t_eval, dtype=np.float64)
-        if yout.shape != (t_eval.size, self.dim):
-            raise ValueError(f"yout must have shape {(t_eval.size, self.dim)}, got {yout.shape}")
-        self._opt.max_steps = int(step_limit) if step_limit else 0
-        return t_eval
-
-
-class CDop853(_CStepper):
-    """DOP853 in C; ``fn`` is the address of an f2bp_rhs_fn of dimension ``y0.size``.
-
-    ``atol``: a scalar or one absolute tolerance per component."""
-
-    def __init__(self, lib, fn: int, p, y0, t0: float, *, rtol: float, atol: float,
-                 t_end: float, h0: float = 0.0, hmax: float = 0.0, min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
-        super().__init__(lib, p)
-        y0 = np.ascontiguousarray(y0, dtype=np.float64)
-        self.dim = y0.size
-        self._fnp = fn
-        self._work = np.zeros(self._lib.f2bp_dop853_work_size(self.dim))
-        self._lib.f2bp_dop853_init(_ptr(self._work), self.dim, float(t0), _ptr(y0))
-        self._stats.t = float(t0)
-        self._atol_vec = None
-        if np.ndim(atol) > 0:  # per-component absolute tolerances
-            self._atol_vec = np.ascontiguousarray(atol, dtype=np.float64).reshape(-1)
-            if self._atol_vec.size != self.dim:
-                raise ValueError(f"atol must be a scalar or have length {self.dim}")
-            atol = 0.0
-        self._opt = _options(rtol=rtol, atol=float(atol), h=h0, hmax=hmax, t_end=t_end,
-                             min_sep=min_sep, sep_index=sep_index)
-        if self._atol_vec is not None:
-            self._opt.atol_vec = _ptr(self._atol_vec)
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        t_eval = self._prep(t_eval, yout, step_limit)
-        return self._lib.f2bp_dop853_run(
-            _ptr(self._work), self._fnp, _ptr(self._p), self.dim, _ptr(t_eval), t_eval.size,
-            _wptr(yout), ctypes.byref(self._opt), ctypes.byref(self._stats))
-
-    def current(self) -> tuple[float, np.ndarray]:
-        t = ctypes.c_double()
-        y = np.empty(self.dim)
-        self._lib.f2bp_dop853_current(_ptr(self._work), self.dim, ctypes.addressof(t), _ptr(y))
-        return t.value, y
-
-
-class CRK4(_CStepper):
-    """Classical RK4 in C (fixed step ``h``, see f2bp_integrators.h for the output rule)."""
-
-    def __init__(self, lib, fn: int, p, y0, t0: float, *, h: float, min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
-        super().__init__(lib, p)
-        self._y = np.array(y0, dtype=np.float64)
-        self.dim = self._y.size
-        self._fnp = fn
-        self._t = ctypes.c_double(float(t0))
-        self._stats.t = float(t0)
-        self._opt = _options(h=h, min_sep=min_sep, sep_index=sep_index)
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        t_eval = self._prep(t_eval, yout, step_limit)
-        return self._lib.f2bp_rk4_run(
-            self._fnp, _ptr(self._p), self.dim, ctypes.addressof(self._t), _ptr(self._y),
-            _ptr(t_eval), t_eval.size, _wptr(yout), ctypes.byref(self._opt),
-            ctypes.byref(self._stats))
-
-    def current(self) -> tuple[float, np.ndarray]:
-        return self._t.value, self._y.copy()
-
-
-class CSplitting(_CStepper):
-    """Lie-group splitting in C; ``potential`` is the address of an f2bp_rhs_fn with 19 outputs.
-
-    Output rows have 30 entries: z (21) followed by R1 (9, row-major).
-    """
-
-    dim = 30
-
-    def __init__(self, lib, potential: int, p, z0, t0: float, *, h: float, order: int = 2,
-                 R1_0=None, min_sep: float = 0.0) -> None:
-        super().__init__(lib, p)
-        z0 = np.ascontiguousarray(z0, dtype=np.float64)
-        self._fnp = potential
-        self._work = np.zeros(self._lib.f2bp_splitting_work_size())
-        r1 = None if R1_0 is None else np.ascontiguousarray(R1_0, dtype=np.float64).reshape(9)
-        st = self._lib.f2bp_splitting_init(_ptr(self._work), _ptr(z0),
-                                           None if r1 is None else _ptr(r1), _ptr(self._p),
-                                           float(t0))
-        if st != SUCCESS:
-            raise F2BPInputError(
-                f"splitting: cannot set up the inertial state ({STATUS[st]}): check z0, "
-                f"the masses and the inertia tensors"
-            )
-        self._stats.t = float(t0)
-        self._opt = _options(h=h, order=order, min_sep=min_sep)
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        t_eval = self._prep(t_eval, yout, step_limit)
-        return self._lib.f2bp_splitting_run(
-            _ptr(self._work), self._fnp, _ptr(self._p), _ptr(t_eval), t_eval.size,
-            _wptr(yout), ctypes.byref(self._opt), ctypes.byref(self._stats))
-
-    def current(self) -> tuple[float, np.ndarray]:
-        t = ctypes.c_double()
-        y = np.empty(30)
-        self._lib.f2bp_splitting_current(_ptr(self._work), ctypes.addressof(t), _ptr(y))
-        return t.value, y

@@ -41,12 +41,10 @@ without a C compiler) runs SciPy's DOP853 on the generated NumPy code (:mod:`.fa
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import math
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -55,6 +53,7 @@ from ...contract import STATUS_CODES
 from . import backends as B
 from .errors import F2BPInputError
 from .solution import Solution
+from .steppers import Dop853, Gbs, Rk4, Splitting
 
 __all__ = ["METHODS", "ORTHOGONALITY_TOL", "STATUSES", "Solution", "simulate"]
 
@@ -170,158 +169,6 @@ def _check_atol(atol: Any, reconstruct: bool) -> float | np.ndarray:
 # --------------------------------------------------------------------------------------------
 # simulate
 # --------------------------------------------------------------------------------------------
-
-
-#: precision modes of the C dop853 (F2BP_DOP853_* in f2bp_integrators.h)
-_DOP853_MODES = {"auto": 0, "plain": 1, "compensated": 2}
-_dop853_mode = ["auto"]
-
-
-@contextlib.contextmanager
-def _dop853_precision(mode: str) -> Iterator[None]:
-    """Within the block, :func:`simulate` runs the C dop853 in ``mode``: ``"auto"`` (the
-    default: compensated arithmetic for rtol < 1e-13, else plain double), ``"plain"`` (double
-    arithmetic, the tableau rounded to double) or ``"compensated"``.  For tests and
-    benchmarks; the method and its steps are the same in every mode."""
-    if mode not in _DOP853_MODES:
-        raise ValueError(f"mode must be one of {tuple(_DOP853_MODES)}, got {mode!r}")
-    old = _dop853_mode[0]
-    _dop853_mode[0] = mode
-    try:
-        yield
-    finally:
-        _dop853_mode[0] = old
-
-
-def _set_dop853_precision(stepper: B.CDop853, mode: str) -> None:
-    fn = stepper._lib.f2bp_dop853_set_precision
-    fn.restype = ctypes.c_int
-    fn.argtypes = [ctypes.c_void_p, ctypes.c_int]
-    if fn(B._ptr(stepper._work), _DOP853_MODES[mode]) != B.SUCCESS:
-        raise RuntimeError(f"internal error: f2bp_dop853_set_precision({mode!r}) failed")
-
-
-class _CRK4(B._CStepper):
-    """RK4 in C with its state and the step grid of the current output interval in a work array
-    (f2bp_rk4_run_work): a chunk that ends inside an output interval resumes on the same grid,
-    so results do not depend on the step budgets."""
-
-    def __init__(self, lib, fn: int, p, y0, t0: float, *, h: float, min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
-        super().__init__(lib, p)
-        _declare_rk4_work(self._lib)
-        y0 = np.ascontiguousarray(y0, dtype=np.float64)
-        self.dim = y0.size
-        self._fnp = fn
-        self._work = np.zeros(self._lib.f2bp_rk4_work_size(self.dim))
-        self._lib.f2bp_rk4_init(B._ptr(self._work), self.dim, float(t0), B._ptr(y0))
-        self._stats.t = float(t0)
-        self._opt = B._options(h=h, min_sep=min_sep, sep_index=sep_index)
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        t_eval = self._prep(t_eval, yout, step_limit)
-        return self._lib.f2bp_rk4_run_work(
-            B._ptr(self._work), self._fnp, B._ptr(self._p), self.dim, B._ptr(t_eval),
-            t_eval.size, B._wptr(yout), ctypes.byref(self._opt), ctypes.byref(self._stats))
-
-    def current(self) -> tuple[float, np.ndarray]:
-        t = ctypes.c_double()
-        y = np.empty(self.dim)
-        self._lib.f2bp_rk4_current(B._ptr(self._work), self.dim, ctypes.addressof(t), B._ptr(y))
-        return t.value, y
-
-
-#: step-number sequences of the C gbs (F2BP_GBS_SEQ_* in f2bp_integrators.h)
-_GBS_SEQUENCES = {"harmonic": 0, "bulirsch": 1, "romberg": 2}
-_gbs_sequence_name = ["romberg"]
-
-
-@contextlib.contextmanager
-def _gbs_sequence(name: str) -> Iterator[None]:
-    """Within the block, :func:`simulate` runs gbs with the step-number sequence ``name``
-    (``"romberg"``: 2, 4, 8, 16, ..., the default; ``"bulirsch"``: 2, 4, 6, 8, 12, 16, 24, ...;
-    ``"harmonic"``: 2, 4, 6, 8, ...).  For tests and benchmarks."""
-    if name not in _GBS_SEQUENCES:
-        raise ValueError(f"sequence must be one of {tuple(_GBS_SEQUENCES)}, got {name!r}")
-    old = _gbs_sequence_name[0]
-    _gbs_sequence_name[0] = name
-    try:
-        yield
-    finally:
-        _gbs_sequence_name[0] = old
-
-
-class _CGBS(B._CStepper):
-    """GBS extrapolation in C (f2bp_gbs_run); the whole integrator state (t, y, f(y), next step
-    and order, dense output of the last step) is kept in a work array between chunks."""
-
-    def __init__(self, lib, fn: int, p, y0, t0: float, *, rtol: float, atol, t_end: float,
-                 h0: float = 0.0, hmax: float = 0.0, min_sep: float = 0.0,
-                 sep_index: int = -1, sequence: str | None = None) -> None:
-        super().__init__(lib, p)
-        _declare_gbs(self._lib)
-        y0 = np.ascontiguousarray(y0, dtype=np.float64)
-        self.dim = y0.size
-        self._fnp = fn
-        self._work = np.zeros(self._lib.f2bp_gbs_work_size(self.dim))
-        self._lib.f2bp_gbs_init(B._ptr(self._work), self.dim, float(t0), B._ptr(y0))
-        seq = _GBS_SEQUENCES[sequence or _gbs_sequence_name[0]]
-        if self._lib.f2bp_gbs_set_sequence(B._ptr(self._work), seq) != B.SUCCESS:
-            raise RuntimeError("internal error: f2bp_gbs_set_sequence failed")
-        self._stats.t = float(t0)
-        self._atol_vec = None
-        if np.ndim(atol) > 0:
-            self._atol_vec = np.ascontiguousarray(atol, dtype=np.float64).reshape(-1)
-            if self._atol_vec.size != self.dim:
-                raise ValueError(f"atol must be a scalar or have length {self.dim}")
-            atol = 0.0
-        self._opt = B._options(rtol=rtol, atol=float(atol), h=h0, hmax=hmax, t_end=t_end,
-                               min_sep=min_sep, sep_index=sep_index)
-        if self._atol_vec is not None:
-            self._opt.atol_vec = B._ptr(self._atol_vec)
-
-    def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
-        t_eval = self._prep(t_eval, yout, step_limit)
-        return self._lib.f2bp_gbs_run(
-            B._ptr(self._work), self._fnp, B._ptr(self._p), self.dim, B._ptr(t_eval),
-            t_eval.size, B._wptr(yout), ctypes.byref(self._opt), ctypes.byref(self._stats))
-
-    def current(self) -> tuple[float, np.ndarray]:
-        t = ctypes.c_double()
-        y = np.empty(self.dim)
-        self._lib.f2bp_gbs_current(B._ptr(self._work), self.dim, ctypes.addressof(t), B._ptr(y))
-        return t.value, y
-
-
-def _declare_gbs(lib: ctypes.CDLL) -> None:
-    vp, lg = ctypes.c_void_p, ctypes.c_long
-    opt_p, st_p = ctypes.POINTER(B._COptions), ctypes.POINTER(B._CStats)
-    sigs = {
-        "f2bp_gbs_work_size": (lg, [lg]),
-        "f2bp_gbs_init": (ctypes.c_int, [vp, lg, ctypes.c_double, vp]),
-        "f2bp_gbs_run": (ctypes.c_int, [vp, vp, vp, lg, vp, lg, vp, opt_p, st_p]),
-        "f2bp_gbs_current": (None, [vp, lg, vp, vp]),
-        "f2bp_gbs_set_sequence": (ctypes.c_int, [vp, ctypes.c_int]),
-    }
-    for name, (res, args) in sigs.items():
-        fn = getattr(lib, name)
-        fn.restype = res
-        fn.argtypes = args
-
-
-def _declare_rk4_work(lib: ctypes.CDLL) -> None:
-    vp, lg = ctypes.c_void_p, ctypes.c_long
-    opt_p, st_p = ctypes.POINTER(B._COptions), ctypes.POINTER(B._CStats)
-    sigs = {
-        "f2bp_rk4_work_size": (lg, [lg]),
-        "f2bp_rk4_init": (ctypes.c_int, [vp, lg, ctypes.c_double, vp]),
-        "f2bp_rk4_run_work": (ctypes.c_int, [vp, vp, vp, lg, vp, lg, vp, opt_p, st_p]),
-        "f2bp_rk4_current": (None, [vp, lg, vp, vp]),
-    }
-    for name, (res, args) in sigs.items():
-        fn = getattr(lib, name)
-        fn.restype = res
-        fn.argtypes = args
 
 
 def _progress_printer(method: str) -> Callable[[float, float], None]:
@@ -445,9 +292,7 @@ def simulate(
                   hmax=(t_end - t0) if t_end > t0 else 0.0, min_sep=min_sep, sep_index=15)
         if is_c:
             fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
-            stepper = B.CDop853(be.lib, fn, pvec, y0, t0, **kw)
-            if _dop853_mode[0] != "auto":
-                _set_dop853_precision(stepper, _dop853_mode[0])
+            stepper = Dop853(be.lib, fn, pvec, y0, t0, **kw)
         else:
             from types import SimpleNamespace  # noqa: PLC0415
 
@@ -460,16 +305,16 @@ def simulate(
                                   hmax=kw["hmax"], events=(floor,) if min_sep > 0 else ())
     elif method == "gbs":
         fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
-        stepper = _CGBS(be.lib, fn, pvec, y0, t0, rtol=rtol, atol=atol, t_end=t_end,
-                        h0=h or 0.0, hmax=(t_end - t0) if t_end > t0 else 0.0,
-                        min_sep=min_sep, sep_index=15)
+        stepper = Gbs(be.lib, fn, pvec, y0, t0, rtol=rtol, atol=atol, t_end=t_end,
+                      h0=h or 0.0, hmax=(t_end - t0) if t_end > t0 else 0.0,
+                      min_sep=min_sep, sep_index=15)
     elif method == "rk4":
         kw = dict(h=h, min_sep=min_sep, sep_index=15)
         fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
-        stepper = _CRK4(be.lib, fn, pvec, y0, t0, **kw)
+        stepper = Rk4(be.lib, fn, pvec, y0, t0, **kw)
     else:
         kw = dict(h=h, order=splitting_order, R1_0=r1, min_sep=min_sep)
-        stepper = B.CSplitting(be.lib, be.potential_ptr, pvec, z0, t0, **kw)
+        stepper = Splitting(be.lib, be.potential_ptr, pvec, z0, t0, **kw)
 
     # ---- run in chunks (step budgets) of about 0.1 s
     n_out = t_eval.size

@@ -8,6 +8,10 @@
  * and a state dimension n, so the 21-dimensional reduced F2BP state and augmented systems
  * (z plus the 9 entries of R1, n = 30) are integrated by the same code.  The stepping loop
  * runs in C: the caller (Python via ctypes) asks for a chunk of output times per call.
+ * One method per source file (f2bp_dop853.c, f2bp_gbs.c, f2bp_rk4.c, f2bp_splitting.c; shared
+ * helpers in f2bp_common.c / f2bp_internal.h, f2bp_sym3_eigen in f2bp_linalg.c).  Each stepper
+ * keeps its whole state in a caller-owned work buffer of *_work_size doubles (a typed state
+ * struct at its head, the n-vectors after it).
  *
  * Conventions shared by all steppers
  *   - outputs: the state at t_eval[i] is written to yout[i*n .. i*n+n-1] for i < nout,
@@ -42,23 +46,49 @@ typedef struct f2bp_stats {
     long nfev;    /* right-hand side (splitting: potential) evaluations, cumulative */
     long nsteps;  /* attempted steps, cumulative */
     long naccept; /* accepted steps, cumulative */
-    long nreject; /* rejected steps, cumulative (dop853 only) */
+    long nreject; /* rejected steps, cumulative (dop853 and gbs) */
     long nout;    /* outputs written, cumulative */
     double t;     /* time reached */
     int status;   /* F2BP_STATUS_* of the last call */
+    long nhits;   /* event hits in opt->hits (the caller drains them and resets nhits to 0) */
 } f2bp_stats;
 
+/* An event function g(t, y) watched after every accepted step (see "Events" below). */
+typedef struct f2bp_event {
+    int kind;          /* F2BP_EVENT_* */
+    int direction;     /* +1: rising crossings only (g from < 0 to >= 0), -1 falling, 0 both */
+    int terminal;      /* 1: stop the run at the event (status F2BP_STATUS_EVENT) */
+    double value;      /* separation: the radius; time: the time */
+    double normal[3];  /* half_plane: normal of the plane (inertial frame) */
+    double inplane[3]; /* half_plane: direction in the plane that selects the half-plane */
+} f2bp_event;
+
+/* A located event: the time, the index of the event in opt->events and the direction of the
+ * crossing; the state at t is in opt->hit_y[(hit number) * dim ..]. */
+typedef struct f2bp_event_hit {
+    double t;
+    long index;
+    int direction;
+} f2bp_event_hit;
+
 typedef struct f2bp_options {
-    double rtol;     /* dop853: relative tolerance */
-    double atol;     /* dop853: absolute tolerance */
-    double h;        /* rk4 / splitting: largest step; dop853: initial step (0 = automatic) */
-    double hmax;     /* dop853: largest step (0 = no limit) */
-    double t_end;    /* dop853: steps never go beyond t_end (the last output time of the run) */
+    double rtol;     /* dop853, gbs: relative tolerance */
+    double atol;     /* dop853, gbs: absolute tolerance */
+    double h;        /* rk4 / splitting: largest step; dop853, gbs: initial step (0 = automatic) */
+    double hmax;     /* dop853, gbs: largest step (0 = no limit) */
+    double t_end;    /* dop853, gbs: steps never go beyond t_end (the last output time of the run) */
     double min_sep;  /* stop when |y[sep_index .. sep_index+2]| < min_sep (0 = off) */
     long sep_index;  /* index of the separation vector in y (F2BP: 15), < 0 = off */
     long max_steps;  /* limit on the cumulative stats->nsteps (0 = no limit) */
     int order;       /* splitting: 2 (Strang) or 4 (Yoshida triple jump) */
-    const double *atol_vec; /* dop853: per-component absolute tolerances (n), NULL = atol */
+    const double *atol_vec; /* dop853, gbs: per-component absolute tolerances (n), NULL = atol */
+    const unsigned char *error_mask; /* dop853, gbs: n flags, 1 = the component enters the error
+                                      * norm; NULL = all components */
+    const f2bp_event *events; /* nevents events (NULL when nevents = 0) */
+    long nevents;
+    f2bp_event_hit *hits;     /* caller-owned buffer of max_hits hits (>= nevents) */
+    double *hit_y;            /* max_hits * dim doubles: the state at each hit */
+    long max_hits;
 } f2bp_options;
 
 /* ---- DOP853: Dormand-Prince 8(5,3), Hairer-Norsett-Wanner step control, 7th-order dense output.
@@ -121,21 +151,15 @@ int f2bp_gbs_set_sequence(double *work, int seq);
  * k = max(1, ceil((t_eval[i] - t_a) / h - 1e-9)) equal steps of (t_eval[i] - t_a) / k, so the
  * step never exceeds h (beyond a relative 1e-9) and every output is a grid point; with t_eval on
  * a grid of multiples of h all steps are h.
- * f2bp_rk4_init / f2bp_rk4_run_work keep the state and the step grid of the current interval in
+ * f2bp_rk4_init / f2bp_rk4_run keep the state and the step grid of the current interval in
  * work (f2bp_rk4_work_size(n) doubles): a run stopped by its step budget inside an interval
- * resumes on the same grid, so the results do not depend on where calls end.
- * f2bp_rk4_run (state in (*t, y), no work) re-divides the rest of an interval when it is
- * resumed inside it; on return (*t, y) is the state at the last output written (or at the step
- * where a stop condition fired). */
+ * resumes on the same grid, so the results do not depend on where calls end. */
 long f2bp_rk4_work_size(long n);
 int f2bp_rk4_init(double *work, long n, double t0, const double *y0);
-int f2bp_rk4_run_work(double *work, f2bp_rhs_fn f, const double *p, long n,
-                      const double *t_eval, long nout, double *yout,
-                      const f2bp_options *opt, f2bp_stats *stats);
-void f2bp_rk4_current(const double *work, long n, double *t, double *y);
-int f2bp_rk4_run(f2bp_rhs_fn f, const double *p, long n, double *t, double *y,
+int f2bp_rk4_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                  const double *t_eval, long nout, double *yout,
                  const f2bp_options *opt, f2bp_stats *stats);
+void f2bp_rk4_current(const double *work, long n, double *t, double *y);
 
 /* ---- Lie-group splitting for the F2BP (21-dim state z of the architecture contract).
  * potential(z, p, out) returns out[19] = [V, dV/dGamma (3), dV/dR (9), {Pi1,V} (3), {Pi2,V} (3)].
