@@ -40,15 +40,15 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from ... import contract
 from .errors import F2BPInputError
+from .steppers import EventHit, EventSpec, StepStats
 
-__all__ = ["EventHit", "EventSpec", "FallbackUnavailable", "ScipyDop853", "StepStats"]
+__all__ = ["FallbackUnavailable", "ScipyDop853"]
 
 _SUCCESS = contract.STATUS_CODES["success"]
 _MAX_STEPS = contract.STATUS_CODES["max_steps"]
@@ -68,41 +68,6 @@ class FallbackUnavailable(ImportError):
     """Neither of the two integrator paths is available: no C compiler and no SciPy."""
 
 
-@dataclass
-class StepStats:
-    """Cumulative counters of a stepper (the fields of the C ``f2bp_stats``)."""
-
-    nfev: int = 0
-    nsteps: int = 0
-    naccept: int = 0
-    nreject: int = 0
-    nout: int = 0
-    t: float = math.nan
-    status: int = _SUCCESS
-
-
-@dataclass
-class EventHit:
-    """An event found by a stepper: time ``t``, ``index`` into its event list, crossing
-    ``direction`` (+1 rising, -1 falling) and the state ``y`` at ``t`` (from the interpolant)."""
-
-    t: float
-    index: int
-    direction: int
-    y: np.ndarray = field(repr=False)
-
-
-class EventSpec(Protocol):
-    """What a stepper reads from an event (e.g. :class:`f2bp_sym.Event`)."""
-
-    kind: str
-    value: float
-    direction: int
-    terminal: bool
-    normal: Any
-    inplane: Any
-
-
 def _scipy() -> tuple[Any, Callable[..., float]]:
     """SciPy's DOP853 and brentq, or :class:`FallbackUnavailable` naming both ways out."""
     try:
@@ -119,7 +84,9 @@ def _scipy() -> tuple[Any, Callable[..., float]]:
 
 
 class _EventFunction:
-    """g(t, y) of one event (module docstring of :mod:`.events`), with its filters."""
+    """g(t, y) of one event (module docstring of :mod:`.events`), with its filters; the
+    event is any object with the fields of :class:`~.steppers.EventSpec` (e.g. an
+    :class:`~.events.Event`)."""
 
     def __init__(self, spec: EventSpec, dim: int, index: int) -> None:
         kind = spec.kind
@@ -185,7 +152,9 @@ class ScipyDop853:
     component) the tolerances; ``h0`` the initial step (0: SciPy's automatic choice); ``hmax``
     the largest step (0: no limit); ``t_end``: steps never go beyond it (writable between calls,
     as ``hmax``); ``events``: objects with ``kind``, ``value``, ``direction``, ``terminal``,
-    ``normal``, ``inplane`` (:class:`EventSpec`).  ``error_mask`` is not supported (raises).
+    ``normal``, ``inplane`` (:class:`~.steppers.EventSpec`, :class:`~.events.Event`).
+    ``error_mask`` is not supported (raises).  ``stats`` is a :class:`~.steppers.StepStats`,
+    ``take_events()`` returns :class:`~.steppers.EventHit` objects.
     """
 
     def __init__(self, f: Callable[[np.ndarray], np.ndarray], y0: np.ndarray, t0: float, *,
