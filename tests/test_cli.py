@@ -8,23 +8,17 @@ import math
 import subprocess
 import sys
 import textwrap
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from f2bp_sym.runtime.app import cli
-from f2bp_sym.runtime.app.output import (
-    derived_series,
-    energy_order2,
-    load_run,
-    save_run,
-    write_npz_atomic,
-)
+from f2bp_sym.runtime.app.output import load_run, run_record, save_run, write_npz_atomic
 from f2bp_sym.runtime.app.scenario import G_SI, load_scenario, loads_scenario
 from f2bp_sym.runtime.core import integrate as integrate_module
-from f2bp_sym.runtime.core import params as params_module
+from f2bp_sym.runtime.core.params import Params
+from f2bp_sym.runtime.core.solution import Solution
 
 ROOT = Path(__file__).resolve().parents[1]
 HAVE_MPL = importlib.util.find_spec("matplotlib") is not None
@@ -75,33 +69,9 @@ def small(tmp_path) -> Path:
 
 
 # ------------------------------------------------------------------------------ fakes
-@dataclass
-class FakeSolution:
-    t: np.ndarray
-    z: np.ndarray
-    status: str = "success"
-    message: str = ""
-    method: str = "dop853"
-    nfev: int = 10
-    nsteps: int = 3
-    naccept: int = 3
-    nreject: int = 0
-    R1: np.ndarray | None = None
-    diagnostics: dict = field(default_factory=dict)
-
-
-class FakeParams:
-    def __init__(self, G, m1, m2, I1, I2, order=2, T1=None, T2=None):
-        self.G, self.m1, self.m2, self.order = G, m1, m2, order
-        self.I1 = np.asarray(I1, float).reshape(3, 3)
-        self.I2 = np.asarray(I2, float).reshape(3, 3)
-        self.vector = np.concatenate([[G, m1, m2], self.I1.ravel(), self.I2.ravel(),
-                                      np.linalg.inv(self.I1).ravel(),
-                                      np.linalg.inv(self.I2).ravel()])
-
-
 def kepler_fake(stop_after=None, status="success"):
-    """A stand-in for simulate: rigid rotation of the circular orbit (exact for spheres)."""
+    """A stand-in for simulate: rigid rotation of the circular orbit (exact for spheres),
+    returned as a real Solution (its series evaluated by the NumPy backend)."""
 
     def simulate(z0, p, t_eval, **kw):
         r0 = z0[15:18]
@@ -118,14 +88,15 @@ def kepler_fake(stop_after=None, status="success"):
         z[:, 18] = c * P0[0] - s * P0[1]
         z[:, 19] = s * P0[0] + c * P0[1]
         R1 = np.repeat(np.eye(3)[None], len(t), axis=0) if kw.get("reconstruct") else None
-        return FakeSolution(t=t, z=z, status=status, message=status, R1=R1)
+        return Solution(t=t, z=z, status=status, message=status, method="dop853",
+                        backend="numpy", nfev=10, nsteps=3, naccept=3, nreject=0,
+                        t_reached=float(t[-1]) if len(t) else 0.0, params=p, z0=z0, R1=R1)
 
     return simulate
 
 
 @pytest.fixture
 def fake_core(monkeypatch):
-    monkeypatch.setattr(params_module, "Params", FakeParams)
     monkeypatch.setattr(integrate_module, "simulate", kepler_fake())
     return monkeypatch
 
@@ -258,26 +229,33 @@ def test_atomic_write_interrupted(tmp_path, monkeypatch):
 
 def test_save_and_load_run(tmp_path):
     scen = loads_scenario(SMALL, source="small.toml")
-    p = FakeParams(**scen.params_kwargs())
+    p = Params(**scen.params_kwargs())
     sol = kepler_fake()(scen.z0, p, scen.t_eval, reconstruct=True)
-    sol.diagnostics = {"energy_rel_drift": 1e-15}
-    path = save_run(tmp_path / "run.npz", sol, scenario=scen, params=p,
-                    settings=scen.simulate_kwargs())
+    path = save_run(tmp_path / "run.npz", sol, scenario=scen, settings=scen.simulate_kwargs())
     run = load_run(path)
     n = len(scen.t_eval)
     assert run["z"].shape == (n, 21) and run["t"].shape == (n,)
     assert run["status"] == "success" and run["scenario_name"] == "small"
     assert run["scenario_text"] == SMALL
     assert run["settings"]["rtol"] == 1e-11 and run["units"]["length"] == "m"
-    np.testing.assert_allclose(run["params_vector"], p.vector)
+    np.testing.assert_array_equal(run["params_vector"], p.vector)
     assert run["G"] == pytest.approx(G_SI) and run["order"] == 2
-    for key in ("energy", "casimir", "energy_rel_error", "casimir_rel_error", "orthogonality",
-                "separation", "omega1", "omega2", "R1", "r1_inertial", "r2_inertial"):
-        assert key in run, key
+    np.testing.assert_array_equal(run["I1"], scen.body1.inertia)
+    assert run["m2"] == scen.body2.mass
+    # the file holds the Solution's series and diagnostics, exactly
+    for key, val in (("energy", sol.energy), ("casimir", sol.casimir),
+                     ("energy_rel_error", sol.energy_rel_error),
+                     ("casimir_rel_error", sol.casimir_rel_error),
+                     ("orthogonality", sol.orthogonality), ("separation", sol.separation),
+                     ("omega1", sol.omega1), ("omega2", sol.omega2), ("R1", sol.R1),
+                     ("r1_inertial", sol.inertial_positions[0]),
+                     ("r2_inertial", sol.inertial_positions[1])):
+        np.testing.assert_array_equal(run[key], val, err_msg=key)
+    assert run["diagnostics"] == sol.diagnostics
+    assert run["energy_source"] == "numpy" and run["nfev"] == 10
     # a rigid rotation of a circular orbit of spheres conserves energy and Casimir
     assert np.max(np.abs(run["energy_rel_error"])) < 1e-12
     assert np.max(np.abs(run["casimir_rel_error"])) < 1e-12
-    assert run["diagnostics"]["energy_rel_drift"] == 1e-15  # the solver's value is kept
     assert run["diagnostics"]["orthogonality_error"] < 1e-15
     # barycentre at the origin
     m1, m2 = run["m1"], run["m2"]
@@ -288,24 +266,38 @@ def test_save_and_load_run(tmp_path):
                                2 * math.pi / (2.26 * 3600))
 
 
-def test_energy_order2_matches_generated():
-    try:
-        from f2bp_sym import Params, energy
-    except ImportError:
-        pytest.skip("f2bp_sym.energy is not available yet")
+def test_save_run_only_serialises(tmp_path, monkeypatch):
+    """save_run and run_record compute nothing: with the generated functions disabled, a
+    Solution whose series are already cached is written, and its record holds the very
+    arrays the Solution owns."""
+    from f2bp_sym.runtime.core import backends
+
+    scen = loads_scenario(SMALL, source="small.toml")
+    sol = kepler_fake()(scen.z0, Params(**scen.params_kwargs()), scen.t_eval, reconstruct=True)
+    sol.diagnostics  # noqa: B018 - computes and caches every series the diagnostics need
+    sol.velocities  # noqa: B018
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("save_run evaluated a generated function")
+
+    monkeypatch.setattr(backends, "evaluate", forbidden)
+    rec = run_record(sol, scenario=scen)
+    assert np.shares_memory(rec["energy"], sol.energy)
+    assert np.shares_memory(rec["omega1"], sol.velocities)
+    save_run(tmp_path / "run.npz", sol, scenario=scen)
+    assert load_run(tmp_path / "run.npz")["diagnostics"] == sol.diagnostics
+
+
+def test_solution_spins_match_scenario():
+    """Omega1, Omega2 of the generated velocities at z0 are the spins the scenario was given
+    (a period about an axis for body 1, an explicit vector for body 2)."""
     scen = load_scenario("triaxial_eccentric")
     p = Params(**scen.params_kwargs())
-    H = energy(scen.z0, p, backend="numpy")
-    mine = energy_order2(scen.z0, scen.G, scen.body1.mass, scen.body2.mass,
-                         scen.body1.inertia, scen.body2.inertia)[0]
-    assert float(H) == pytest.approx(mine, rel=1e-12)
-
-
-def test_derived_series_spins():
-    scen = load_scenario("triaxial_eccentric")
-    d = derived_series(scen.z0[None, :], scen.body1.inertia, scen.body2.inertia)
-    np.testing.assert_allclose(d["omega1"][0], scen.body1.omega, rtol=1e-12, atol=1e-20)
-    np.testing.assert_allclose(d["omega2"][0], scen.body2.omega, rtol=1e-12, atol=1e-20)
+    sol = Solution(t=np.zeros(1), z=scen.z0[None, :], status="success", message="",
+                   method="dop853", backend="numpy", nfev=0, nsteps=0, naccept=0, nreject=0,
+                   t_reached=0.0, params=p, z0=scen.z0)
+    np.testing.assert_allclose(sol.omega1[0], scen.body1.omega, rtol=1e-12, atol=1e-20)
+    np.testing.assert_allclose(sol.omega2[0], scen.body2.omega, rtol=1e-12, atol=1e-20)
 
 
 def test_libration_angle():
@@ -506,14 +498,16 @@ def test_end_to_end_didymos_stays_circular(tmp_path, capsys):
 
 @needs_simulate
 def test_ctrl_c_saves_partial_trajectory(tmp_path):
-    """SIGINT during a long run: exit 130, the partial trajectory is written and reported."""
+    """SIGINT during a long run: exit 130, the partial trajectory is written and reported.
+    (C backend, compiled by the earlier tests: the signal lands in the stepping loop, not in
+    an import or a compilation.)"""
     import signal
     import time
 
     out = tmp_path / "run.npz"
     code = ("import sys; from f2bp_sym.runtime.app.cli import main; "
             f"sys.exit(main(['simulate', 'didymos', '-o', {str(out)!r}, '--duration', "
-            "'500 orbits', '--backend', 'numpy']))")
+            "'500 orbits']))")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:

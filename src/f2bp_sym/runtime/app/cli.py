@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ... import contract
 from ..core.errors import F2BPInputError
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -163,7 +164,7 @@ def _scenario_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--order", type=_order, metavar="N",
                    help="order N >= 2 of the mutual-potential expansion (default: the "
                         "scenario's `order`, usually 2)")
-    g.add_argument("--method", choices=("dop853", "gbs", "rk4", "splitting"),
+    g.add_argument("--method", choices=contract.METHODS,
                    help="integrator: dop853 (adaptive Dormand-Prince 8(5,3)), gbs (adaptive "
                         "Gragg-Bulirsch-Stoer extrapolation, for very tight tolerances), rk4 "
                         "(fixed step, needs --h), splitting (symplectic Lie-group splitting, "
@@ -175,7 +176,7 @@ def _scenario_options(parser: argparse.ArgumentParser) -> None:
                         "rtol times each state block's size at t0 (R, Pi1, Pi2, Gamma, P)")
     g.add_argument("--h", type=_positive_float, metavar="STEP",
                    help="fixed step of rk4 / splitting, in the scenario's time unit (s for SI)")
-    g.add_argument("--backend", choices=("c", "numpy"),
+    g.add_argument("--backend", choices=contract.BACKENDS,
                    help="right-hand side backend: c (compiled on first use) or numpy")
     g.add_argument("--duration", type=_duration, metavar="'VALUE [UNIT]'",
                    help="integration time, e.g. '10 orbits', '3 days', '7200 s'; UNIT: s, min, "
@@ -368,13 +369,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         _note("interrupted before any output was returned; nothing written")
         return EXIT_INTERRUPTED
     wall = time.monotonic() - start
-    status = str(getattr(sol, "status", "success"))
+    status = sol.status
     if bar is not None:
         bar.close(1.0 if status == "success" else None)
     settings = dict(kwargs, order=scen.order, n_outputs=len(t_eval),
                     t_end_requested=float(t_eval[-1]))
     try:
-        save_run(out, sol, scenario=scen, params=params, settings=settings)
+        save_run(out, sol, scenario=scen, settings=settings)
     except KeyboardInterrupt:
         _err(f"interrupted while writing {out}; nothing written")
         return EXIT_INTERRUPTED
@@ -398,15 +399,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"saved in {out}")
     else:
         code = EXIT_FAIL
-        msg = getattr(sol, "message", "") or status
+        msg = sol.message or status
         _err(f"integration stopped ({status}: {msg}) at t = {t_end:.6g} {tu}; the trajectory "
              f"so far ({n} outputs) is saved in {out}")
     if not args.quiet:
-        from .output import load_run  # noqa: PLC0415
-
-        diag = load_run(out).get("diagnostics", {})
+        diag = sol.diagnostics  # what simulate returned (the run file holds the same)
         print(f"{status}: {n} outputs, t = {t_end:.6g} {tu}, {wall:.2f} s wall, "
-              f"nfev = {getattr(sol, 'nfev', '?')}, steps = {getattr(sol, 'nsteps', '?')}")
+              f"nfev = {sol.nfev}, steps = {sol.nsteps}")
         print("relative energy drift {:.3e}, Casimir drift {:.3e}, max |R^T R - I| {:.3e}".format(
             diag.get("energy_rel_drift", float("nan")),
             diag.get("casimir_rel_drift", float("nan")),
@@ -416,7 +415,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from .plots import plot_run  # noqa: PLC0415
 
         try:
-            paths = plot_run(out, args.plot)
+            paths = plot_run(sol, args.plot, scenario=scen)  # in memory, not the file
         except ImportError as exc:
             _err(str(exc))
             return code or EXIT_FAIL

@@ -1,7 +1,9 @@
 """PNG plots of a run (matplotlib, Agg canvas; matplotlib is the optional ``plot`` extra).
 
-:func:`plot_run` takes a run file (or the dict of :func:`f2bp_sym.runtime.app.output.load_run`) and
-writes into a folder:
+:func:`plot_run` takes a :class:`~f2bp_sym.runtime.core.solution.Solution` in memory (with its
+scenario for names and units), a run file (read once) or the dict of
+:func:`f2bp_sym.runtime.app.output.load_run`, and writes into a folder (the series plotted are
+those the Solution owns, or those stored in the file; nothing physical is recomputed here):
 
 * ``orbit.png``: the relative orbit Gamma(t) in body-1 axes, x-y and x-z projections, with body
   1's ellipsoid outline when its semi-axes are known (plus the barycentric inertial orbits when
@@ -19,10 +21,17 @@ writes into a folder:
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from ... import contract
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..core.solution import Solution
+    from .scenario import Scenario
 
 __all__ = ["plot_run", "libration_angle", "PLOT_FILES"]
 
@@ -32,8 +41,8 @@ PLOT_FILES = ("orbit.png", "separation.png", "spin.png", "libration.png", "conse
 def libration_angle(z: np.ndarray) -> np.ndarray:
     """Libration angle of body 2 in degrees (n,), see the module docstring."""
     z = np.atleast_2d(np.asarray(z, float))
-    R = z[:, 0:9].reshape(-1, 3, 3)
-    Gam, P = z[:, 15:18], z[:, 18:21]
+    R = z[:, contract.R].reshape(-1, *contract.block("R").shape)
+    Gam, P = z[:, contract.GAMMA], z[:, contract.P]
     nrm = np.cross(Gam, P)
     nrm /= np.linalg.norm(nrm, axis=1)[:, None]
     a1 = R[:, :, 0]
@@ -72,19 +81,32 @@ def _positive(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, x, np.nan)
 
 
-def plot_run(run: str | Path | dict[str, Any], outdir: str | Path, dpi: int = 120) -> list[Path]:
-    """Write the PNGs of a run into ``outdir`` (created); returns their paths."""
+def _run_data(run: Any, scenario: Scenario | None) -> dict[str, Any]:
+    """The run as the dict of :func:`~f2bp_sym.runtime.app.output.load_run`."""
+    from .output import load_run, run_record  # noqa: PLC0415
+
+    if isinstance(run, dict):
+        return run
+    if isinstance(run, str | os.PathLike):
+        return load_run(run)
+    return run_record(run, scenario=scenario)
+
+
+def plot_run(run: Solution | str | Path | dict[str, Any], outdir: str | Path, dpi: int = 120,
+             *, scenario: Scenario | None = None) -> list[Path]:
+    """Write the PNGs of a run into ``outdir`` (created); returns their paths.  ``run``: a
+    Solution (``scenario`` gives its names, units and body sizes), a run file or its
+    :func:`~f2bp_sym.runtime.app.output.load_run` dict."""
     try:
         import matplotlib  # noqa: F401, PLC0415
     except ImportError:
         raise ImportError("plotting needs matplotlib: pip install 'f2bp-sym[plot]'") from None
-    from .output import derived_series, load_run  # noqa: PLC0415
 
-    data = load_run(run) if not isinstance(run, dict) else run
+    data = _run_data(run, scenario)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     t = np.asarray(data["t"], float)
-    z = np.asarray(data["z"], float).reshape(-1, 21)
+    z = np.asarray(data["z"], float).reshape(-1, contract.NSTATE)
     units = data.get("units") or {}
     L, tname = units.get("length", "m"), units.get("time", "s")
     time_s = float(units.get("time_s", 1.0))
@@ -93,10 +115,10 @@ def plot_run(run: str | Path | dict[str, Any], outdir: str | Path, dpi: int = 12
     suffix = "" if status in ("", "success") else f" [{status}]"
     n1, n2 = data.get("name1", "body 1"), data.get("name2", "body 2")
     tt, tlabel = _time_axis(t, time_s)
-    if "omega1" in data and "separation" in data:
-        der = {k: np.asarray(data[k]) for k in ("omega1", "omega2", "separation")}
-    else:
-        der = derived_series(z, data["I1"], data["I2"])
+    vec3 = np.empty((0, 3))
+    der = {"omega1": np.asarray(data.get("omega1", vec3)),
+           "omega2": np.asarray(data.get("omega2", vec3)),
+           "separation": np.asarray(data.get("separation", np.empty(0)))}
     paths: list[Path] = []
 
     def save(fig, fname: str) -> None:
@@ -105,7 +127,7 @@ def plot_run(run: str | Path | dict[str, Any], outdir: str | Path, dpi: int = 12
         paths.append(p)
 
     # orbit ---------------------------------------------------------------------------------
-    G = z[:, 15:18]
+    G = z[:, contract.GAMMA]
     inertial = "r1_inertial" in data and "r2_inertial" in data
     fig, axes = _figure(1, 3 if inertial else 2, size=(15.0 if inertial else 11.0, 5.0))
     semi = data.get("semi_axes1")

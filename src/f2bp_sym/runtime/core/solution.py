@@ -200,29 +200,41 @@ class Solution:
         with np.errstate(all="ignore"):
             return np.asarray(backends.evaluate(name, self.z, self.params, self.backend))
 
-    def _at_z0(self, name: str) -> float:
+    def _with_z0(self, name: str) -> np.ndarray:
+        """The generated function ``name`` at ``z0`` and at every output, in one call: shape
+        (1 + n,) (row 0: at z0)."""
+        y = np.concatenate([np.asarray(self.z0, dtype=np.float64).reshape(1, -1),
+                            np.asarray(self.z, dtype=np.float64).reshape(-1, contract.NSTATE)])
         with np.errstate(all="ignore"):
-            return float(backends.evaluate(name, self.z0, self.params, self.backend))
+            return np.asarray(backends.evaluate(name, y, self.params, self.backend))
 
     @cached_property
+    def _energy_z0_outputs(self) -> np.ndarray:
+        return self._with_z0("energy")
+
+    @cached_property
+    def _casimir_z0_outputs(self) -> np.ndarray:
+        return self._with_z0("casimir")
+
+    @property
     def energy(self) -> np.ndarray:
         """The Hamiltonian H at each output (n,)."""
-        return self._series("energy")
+        return self._energy_z0_outputs[1:]
 
-    @cached_property
+    @property
     def casimir(self) -> np.ndarray:
         """The Casimir C = |Pi1 + R Pi2|^2 at each output (n,)."""
-        return self._series("casimir")
+        return self._casimir_z0_outputs[1:]
 
-    @cached_property
+    @property
     def energy0(self) -> float:
         """H at the initial state ``z0``."""
-        return self._at_z0("energy")
+        return float(self._energy_z0_outputs[0])
 
-    @cached_property
+    @property
     def casimir0(self) -> float:
         """C at the initial state ``z0``."""
-        return self._at_z0("casimir")
+        return float(self._casimir_z0_outputs[0])
 
     @cached_property
     def energy_rel_error(self) -> np.ndarray:
