@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import shutil
 import tomllib
 import warnings
 from pathlib import Path
 from types import ModuleType
 
-from setuptools import setup
+from setuptools import Distribution, setup
 from setuptools.command.bdist_wheel import bdist_wheel
 from setuptools.command.build_py import build_py
 
@@ -63,8 +64,14 @@ class BuildPyWithLibraries(build_py):
     """``build_py`` that also compiles the C library of every configured order."""
 
     def run(self) -> None:
+        editable = getattr(self, "editable_mode", False)
+        stale = Path(self.build_lib) / "f2bp_sym"
+        if not editable and stale.is_dir():
+            # an earlier in-tree build leaves files that are gone from the sources (e.g. a
+            # split C file), which would go into the wheel and into the library's inputs
+            shutil.rmtree(stale)
         super().run()
-        if not getattr(self, "editable_mode", False):
+        if not editable:
             self.build_libraries()
 
     def build_libraries(self) -> None:
@@ -92,16 +99,21 @@ class BuildPyWithLibraries(build_py):
             print(f"f2bp-sym: built {name} ({entry['file']}, inputs {entry['inputs'][:12]})")
 
 
-class PlatformWheel(bdist_wheel):
-    """A platform wheel (it carries shared libraries), for any Python 3: ``py3-none-<plat>``."""
+class BinaryDistribution(Distribution):
+    """The distribution carries shared libraries: installed to platlib, in a platform wheel."""
 
-    def finalize_options(self) -> None:
-        super().finalize_options()
-        self.root_is_pure = False
+    def has_ext_modules(self) -> bool:
+        return True
+
+
+class PlatformWheel(bdist_wheel):
+    """The platform wheel's tag, for any Python 3 (the libraries do not use the Python C API):
+    ``py3-none-<platform>``."""
 
     def get_tag(self) -> tuple[str, str, str]:
         _, _, plat = super().get_tag()
         return "py3", "none", plat
 
 
-setup(cmdclass={"build_py": BuildPyWithLibraries, "bdist_wheel": PlatformWheel})
+setup(distclass=BinaryDistribution,
+      cmdclass={"build_py": BuildPyWithLibraries, "bdist_wheel": PlatformWheel})

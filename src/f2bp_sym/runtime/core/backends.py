@@ -30,7 +30,7 @@ import numpy as np
 from . import cabi, cbuild
 from .errors import F2BPInputError
 from .params import Params, nparams
-from .steppers import integrator_sources
+from .steppers import CSRC
 
 __all__ = [
     "BACKENDS",
@@ -273,15 +273,18 @@ class CBackend:
         self.order = order
         self.nparams = nparams(order)
         N = order
-        cbuild.find_compiler()  # CompilerNotFoundError first: the caller falls back to NumPy
-        csrc = _generated_text(f"f2bp_o{N}.c")
-        chdr = _generated_text(f"f2bp_o{N}.h")
-        isrc, ihdr = integrator_sources()
-        path = cbuild.build_shared_library(
-            f"f2bp_o{N}",
-            [(f"f2bp_o{N}.c", csrc), *isrc, (f"f2bp_glue_o{N}.c", _GLUE.format(N=N))],
-            headers=[(f"f2bp_o{N}.h", chdr), *ihdr],
-        )
+        try:  # the one source list, shared with the install-time build (cbuild.prebuild)
+            src, hdr = cbuild.library_inputs(N, cbuild.package_folder(GENERATED_PACKAGE), CSRC)
+        except FileNotFoundError as exc:
+            raise GeneratedCodeMissing(f"generated C code of order {N} not found in "
+                                       f"{GENERATED_PACKAGE}: run `make derive` ({exc})") from None
+        src.append((f"f2bp_glue_o{N}.c", _GLUE.format(N=N)))
+        # built by `pip install .` from these very inputs? then no compiler is needed
+        path = cbuild.prebuilt_library(f"f2bp_o{N}", cbuild.inputs_digest(src, hdr),
+                                       cbuild.PREBUILT_DIR)
+        if path is None:  # compile at first use (cached)
+            cbuild.find_compiler()  # CompilerNotFoundError first: the caller falls back to NumPy
+            path = cbuild.build_shared_library(f"f2bp_o{N}", src, headers=hdr)
         self.lib = cabi.declare(cbuild.load_library(path))
         self._fn = {}
         self._scalar = {}
