@@ -606,6 +606,40 @@ def test_shape_gives_polyhedron_mass_inertia_and_integrals(tmp_path):
     assert sol.status == "success" and sol.diagnostics["energy_rel_drift"] < 1e-10
 
 
+def test_polyhedron_integrals_computed_once(tmp_path, monkeypatch):
+    """Reading an order-4 scenario with a polyhedral body and building its run (Params with
+    the integrals, collision distance, summary) integrates over the mesh once."""
+    from f2bp_sym.runtime.bodies import shapes
+
+    calls = []
+    real = shapes.polyhedron_integrals
+
+    def counting(*args, **kwargs):
+        calls.append(kwargs.get("order"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(shapes, "polyhedron_integrals", counting)
+    sc = load_scenario(_shape_scenario(tmp_path, 'shape = "top.obj"\ndensity = 2100.0'))
+    z0, p, t, kw = sc.build()
+    sc.summary()
+    sc.params()
+    assert calls == [4]
+    assert kw["min_separation"] == sc.min_separation > 0
+
+
+def test_relative_shape_paths_resolve_against_the_scenario_folder(tmp_path, monkeypatch):
+    path = _shape_scenario(tmp_path, 'shape = "top.obj"\ndensity = 2100.0')
+    assert load_scenario(path).folder == tmp_path
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # text: relative to the working directory unless told
+    with pytest.raises(F2BPInputError, match="no such file"):
+        loads_scenario(path.read_text(), source="poly")
+    sc = loads_scenario(path.read_text(), source="poly", folder=tmp_path)
+    assert sc.folder == tmp_path and sc.body1.shape is not None
+    assert load_scenario("didymos").folder.name == "scenarios"
+
+
 def test_shape_with_system_mass_splits_by_volume(tmp_path):
     path = _shape_scenario(tmp_path, 'shape = "top.obj"', extra="[system]\nmass = 5.4e11")
     text = path.read_text().replace("density = 2400.0\n", "")
