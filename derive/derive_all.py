@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
 
-    from f2bp_sym.codegen.generate import render_package_files, tool_versions
+    from f2bp_sym.codegen.generate import render_contract, render_package_files, tool_versions
     from f2bp_sym.derivation.generic_potential import derive_generic
     from f2bp_sym.derivation.system import derive
     from f2bp_sym.verification import report
@@ -102,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     if 2 not in orders:
         print("[tool.f2bp-sym] orders must include 2", file=sys.stderr)
         return 2
+    render_contract(out)  # f2bp_contract.h: the contract's numbers, for every order
     timings: list[tuple[str, float]] = []
     t0 = time.perf_counter()
     _D[2] = derive(2)  # the paper's system, fully expanded: identities, errata, equations.md

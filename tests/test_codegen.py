@@ -25,6 +25,7 @@ from f2bp_sym.codegen.generate import (
     jacobian_expressions,
     load_spec,
     make_spec,
+    render_contract,
     render_order,
     render_package_files,
     tool_versions,
@@ -184,6 +185,7 @@ def spec():
 @pytest.fixture(scope="module")
 def rendered(spec, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("generated")
+    render_contract(out)
     render_order(spec, out)
     render_package_files(out, [2], {"python": "X", "sympy": "Y", "jinja2": "Z"})
     return out
@@ -304,6 +306,7 @@ EXPECTED_FILES = {
     "f2bp_o2.h": "f2bp.h.jinja",
     "f2bp_o2_numpy.py": "f2bp_numpy.py.jinja",
     "__init__.py": "generated_init.py.jinja",
+    "f2bp_contract.h": "f2bp_contract.h.jinja",
 }
 
 
@@ -323,7 +326,7 @@ def test_versions_only_in_the_manifest(rendered, tmp_path, spec):
     manifest = json.loads((rendered / "manifest.json").read_text())
     assert manifest["tool_versions"] == {"jinja2": "Z", "python": "X", "sympy": "Y"}
     assert manifest["orders"] == [2]
-    for fname in ("f2bp_o2.c", "f2bp_o2.h", "f2bp_o2_numpy.py"):
+    for fname in ("f2bp_o2.c", "f2bp_o2.h", "f2bp_o2_numpy.py", "f2bp_contract.h"):
         digest = hashlib.sha256((rendered / fname).read_bytes()).hexdigest()
         assert manifest["files"][fname]["sha256"] == digest
     for fname in EXPECTED_FILES:
@@ -336,6 +339,7 @@ def test_versions_only_in_the_manifest(rendered, tmp_path, spec):
 
 
 def test_rendering_is_byte_identical(spec, rendered, tmp_path):
+    render_contract(tmp_path)
     render_order(synthetic_spec(), tmp_path)
     render_package_files(tmp_path, [2], {"python": "X", "sympy": "Y", "jinja2": "Z"})
     for fname in [*EXPECTED_FILES, "manifest.json"]:
@@ -481,6 +485,7 @@ def test_header_macros_and_prototypes(rendered, tmp_path):
 
 
 def test_split_functions_give_the_same_results(spec, clib, tmp_path):
+    render_contract(tmp_path)
     render_order(spec, tmp_path, max_statements=7)
     text = (tmp_path / "f2bp_o2.c").read_text()
     assert "static F2BP_O2_NOINLINE void f2bp_o2_jacobian_part1(" in text
@@ -499,6 +504,7 @@ def test_clashing_parameter_names_are_renamed(tmp_path, reference):
     names = code_names(spec.state, spec.params)
     assert [names[s] for s in spec.params] == ["p0", "p1", "p2", "p3", "p4"]
     assert [names[s] for s in spec.state] == STATE_NAMES
+    render_contract(tmp_path)
     render_order(spec, tmp_path)
     so = compile_c(tmp_path / "f2bp_o2.c", tmp_path / "libclash.so", "-fPIC", "-shared")
     lib = CLibrary(so, 2)
@@ -584,6 +590,7 @@ def test_parameters_read_from_given_indices(tmp_path, reference):
     (tmp_path / "pairs.json").write_text(json.dumps(data))
     loaded = load_spec(tmp_path / "pairs.json")
     assert loaded.param_index == tuple(index) and loaded.nparams == 8
+    render_contract(tmp_path)
     render_order(loaded, tmp_path)
     assert "#define F2BP_O2_NPARAMS 8" in (tmp_path / "f2bp_o2.h").read_text()
     so = compile_c(tmp_path / "f2bp_o2.c", tmp_path / "libpairs.so", "-fPIC", "-shared")
@@ -605,6 +612,7 @@ def test_parameters_read_from_given_indices(tmp_path, reference):
 @pytest.mark.skipif(not REAL_SPEC.is_file(), reason=f"{REAL_SPEC} not derived yet")
 def test_real_order2_spec_renders_and_compiles(tmp_path):
     spec = load_spec(REAL_SPEC)
+    render_contract(tmp_path)
     render_order(spec, tmp_path)
     so = compile_c(tmp_path / "f2bp_o2.c", tmp_path / "libreal.so", "-fPIC", "-shared")
     lib = CLibrary(so, 2)

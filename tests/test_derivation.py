@@ -164,3 +164,28 @@ def test_expansion_matches_legendre_series_of_point_masses(order):
             leg -= M[0][i] * M[1][j] * sum(dn**n / r ** (n + 1) * eval_legendre(n, -c)
                                            for n in range(order + 1))
     assert abs(val - leg) < 1e-13 * abs(leg)
+
+
+@pytest.mark.parametrize("order", [2, 3, 4, 6])
+def test_param_layout_agrees_with_the_contract(order):
+    from f2bp_sym import contract
+
+    layout = s.param_layout(order)
+    assert layout.size == contract.nparams(order)
+    for name, mat in (("I1", s.I1), ("I2", s.I2), ("I1_inv", s.K1), ("I2_inv", s.K2)):
+        blk = contract.param_block(name)
+        assert [layout.index[mat[i, j]] for i in range(3) for j in range(i, 3)] == [
+            blk.start + 3 * i + j for i in range(3) for j in range(i, 3)]
+    assert [layout.index[x] for x in (s.G, s.m1, s.m2)] == [0, 1, 2]
+    off1, off2 = contract.integral_offsets(order)
+    first = [s.integral_symbol(b, (3, 0, 0)) for b in (1, 2)] if order >= 3 else []
+    assert [layout.index[x] for x in first] == ([off1, off2] if order >= 3 else [])
+    # the integral order written out for degree 3 (docs/architecture.md), not from the contract
+    assert s.integral_exponents(3) == [(3, 0, 0), (2, 1, 0), (2, 0, 1), (1, 2, 0), (1, 1, 1),
+                                       (1, 0, 2), (0, 3, 0), (0, 2, 1), (0, 1, 2), (0, 0, 3)]
+    # the state symbols in the contract's block order
+    names = [x.name for x in s.Z]
+    for blk, first_name in zip(contract.STATE_BLOCKS, ("R_00", "Pi1_x", "Pi2_x", "Gamma_x",
+                                                       "P_x"), strict=True):
+        assert names[blk.start] == first_name
+    assert len(s.Z) == contract.NSTATE

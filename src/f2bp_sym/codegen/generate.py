@@ -2,7 +2,9 @@
 
 Typical use (``derive/derive_all.py``)::
 
-    from f2bp_sym.codegen.generate import load_spec, render_order, render_package_files
+    from f2bp_sym.codegen.generate import (load_spec, render_contract, render_order,
+                                           render_package_files)
+    render_contract(out)                         # f2bp_contract.h (order-independent)
     spec = load_spec(out / "expressions_o2.json")
     render_order(spec, out)                      # f2bp_o2.c, f2bp_o2.h, f2bp_o2_numpy.py
     render_package_files(out, [2], tool_versions())   # __init__.py, manifest.json
@@ -13,6 +15,7 @@ file bodies (tool versions go to ``manifest.json`` only), so a rerun gives ident
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import platform
@@ -24,37 +27,42 @@ from typing import Any
 import jinja2
 import sympy
 
+from .. import contract
 from .environment import render_template
 from .kernels import Kernel, build_kernel, c_function_context, numpy_function_context
 from .naming import code_names
 
 __all__ = [
     "CONTRACT_FUNCTIONS",
+    "CONTRACT_HEADER",
     "DEFAULT_MAX_STATEMENTS",
     "NSTATE",
     "Spec",
+    "call_symbol",
+    "function_nin",
     "jacobian_expressions",
     "load_spec",
     "make_spec",
     "order_file_names",
+    "contract_context",
+    "render_contract",
     "render_order",
     "render_package_files",
     "tool_versions",
 ]
 
-NSTATE = 21
+NSTATE = contract.NSTATE
 
-#: the functions of the interface contract, in the order they are generated:
-#: name -> (output shape per state, description)
+#: the functions of the interface contract (:data:`f2bp_sym.contract.FUNCTIONS`), in the order
+#: they are generated: name -> (output shape per state, description)
 CONTRACT_FUNCTIONS: dict[str, tuple[tuple[int, ...], str]] = {
-    "rhs": ((21,), "zdot = {z, H}"),
-    "jacobian": ((21, 21), "out[i*21 + j] = d zdot_i / d z_j"),
-    "energy": ((), "H"),
-    "casimir": ((), "C = |Pi1 + R Pi2|^2"),
-    "potential": ((19,), "[V, dV/dGamma (3), dV/dR row-major (9), {Pi1, V} (3), {Pi2, V} (3)]"),
-    "velocities": ((9,), "[Omega1 (3), Omega2 (3), Gammadot (3)]"),
+    name: (f.shape, f.description) for name, f in contract.FUNCTIONS.items()
 }
+#: the order-independent header written by :func:`render_contract`
+CONTRACT_HEADER = "f2bp_contract.h"
 _DERIVED = ("jacobian",)  # computed here from rhs when the spec does not give it
+#: contract functions a spec may leave out (they read the attitude-augmented state)
+_OPTIONAL = tuple(f.name for f in contract.FUNCTIONS.values() if f.nin != contract.NSTATE)
 
 #: statements per C function before it is split into static parts
 DEFAULT_MAX_STATEMENTS = 4000
@@ -78,12 +86,24 @@ class Spec:
     nparams: int
     #: ordered assignments (symbol, expression) the functions may read (straight-line program)
     program: tuple[tuple[sympy.Symbol, sympy.Expr], ...] = ()
+    #: function -> the functions whose outputs it reads (as :func:`call_symbol` symbols)
+    calls: Mapping[str, tuple[str, ...]] = dataclasses.field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
         if key not in ("order", "state", "params", "functions", "param_index", "nparams",
-                       "program"):
+                       "program", "calls"):
             raise KeyError(key)
         return getattr(self, key)
+
+    def nin(self, name: str) -> int:
+        """Number of state entries function ``name`` reads (contract: ``Function.nin``)."""
+        return function_nin(name)
+
+    def nout(self, name: str) -> int:
+        """Number of outputs of function ``name`` per state."""
+        if name in CONTRACT_FUNCTIONS:
+            return _size(CONTRACT_FUNCTIONS[name][0])
+        return len(self.functions[name])
 
     def inline(self, name: str) -> list[sympy.Expr]:
         """The outputs of function ``name`` with every program symbol substituted.
@@ -96,10 +116,24 @@ class Spec:
             values[sym] = expr.xreplace(values)
         exprs = jacobian_expressions(self) if name == "jacobian" and name not in self.functions \
             else list(self.functions[name])
+        for callee in self.calls.get(name, ()):
+            values.update({call_symbol(callee, k): e for k, e in enumerate(self.inline(callee))})
         return [e.xreplace(values) for e in exprs]
 
 
 ParamEntry = sympy.Symbol | str | tuple[sympy.Symbol | str, int] | list
+
+
+def function_nin(name: str) -> int:
+    """State entries read by function ``name``: the contract's ``nin``, else ``NSTATE``."""
+    f = contract.FUNCTIONS.get(name)
+    return f.nin if f is not None else contract.NSTATE
+
+
+def call_symbol(function: str, k: int) -> sympy.Symbol:
+    """Output ``k`` (flat) of ``function`` read by a function that calls it: the real symbol
+    ``<function>__<k>`` (the name :mod:`f2bp_sym.derivation.attitude` writes)."""
+    return sympy.Symbol(f"{function}__{k}", real=True)
 
 
 def _as_symbol(s: sympy.Symbol | str, known: Mapping[str, sympy.Symbol]) -> sympy.Symbol:
@@ -130,6 +164,7 @@ def make_spec(
     *,
     nparams: int | None = None,
     program: Sequence[tuple[sympy.Symbol | str, sympy.Expr]] = (),
+    calls: Mapping[str, Sequence[str]] | None = None,
 ) -> Spec:
     """Build and check a :class:`Spec` from expressions in memory.
 
@@ -139,9 +174,18 @@ def make_spec(
     a name that is neither is an error. A name given as a string takes the symbol of that name
     found in the expressions (``Symbol(name, real=True)`` if absent or ambiguous).
 
+    ``state`` has :data:`f2bp_sym.contract.NSTATE` names, or ``NSTATE_ATTITUDE`` (z, then R1);
+    each function may read only the first ``nin`` of them (the contract's ``Function.nin``;
+    ``NSTATE`` for further functions).
+
     The contract's functions (``rhs`` 21, ``energy`` 1, ``casimir`` 1, ``potential`` 19,
     ``velocities`` 9) are required; ``jacobian`` (441) is optional (else differentiated from
-    ``rhs``); further functions (lower-case identifiers) are generated after them.
+    ``rhs``), and so is ``rhs_attitude`` (30; needs the 30-entry state); further functions
+    (lower-case identifiers) are generated after them.
+
+    ``calls[name]`` lists functions (given earlier, without calls of their own) whose outputs
+    function ``name`` reads as the symbols :func:`call_symbol` (``rhs__3``); the generated
+    code evaluates each callee once, so those values are the callee's, bit for bit.
 
     ``program`` is an ordered list of ``(symbol or name, expression)`` assignments; each
     expression reads state, parameters and earlier program names, and the functions may read
@@ -155,10 +199,12 @@ def make_spec(
     known = _symbols_by_name(
         [e for exprs in raw.values() for e in exprs] + [e for _, e in raw_program]
     )
+    call_table = _check_calls(names, dict(calls or {}))
 
     state_syms = tuple(_as_symbol(s, known) for s in state)
-    if len(state_syms) != NSTATE:
-        raise ValueError(f"state has {len(state_syms)} names, expected {NSTATE}")
+    if len(state_syms) not in (contract.NSTATE, contract.NSTATE_ATTITUDE):
+        raise ValueError(f"state has {len(state_syms)} names, expected {contract.NSTATE} "
+                         f"(or {contract.NSTATE_ATTITUDE} with the attitude)")
     pairs = [(e[0], e[1]) if isinstance(e, (tuple, list)) else (e, k) for k, e in enumerate(params)]
     param_syms = tuple(_as_symbol(s, known) for s, _ in pairs)
     param_index = tuple(int(k) for _, k in pairs)
@@ -191,8 +237,20 @@ def make_spec(
                 )
         elif not exprs:
             raise ValueError(f"function {name!r} has no outputs")
-        checked[name] = tuple(_rebind(e, canonical, name) for e in exprs)
-    missing = [f for f in CONTRACT_FUNCTIONS if f not in _DERIVED and f not in checked]
+        nin = function_nin(name)
+        if nin > len(state_syms):
+            raise ValueError(f"function {name!r} reads {nin} state entries, the state has "
+                             f"{len(state_syms)}")
+        visible = dict(canonical)
+        for sym in state_syms[nin:]:
+            del visible[sym.name]
+        for callee in call_table.get(name, ()):
+            n_callee = _size(CONTRACT_FUNCTIONS[callee][0]) if callee in CONTRACT_FUNCTIONS \
+                else len(raw[callee])
+            visible.update({c.name: c for c in (call_symbol(callee, k) for k in range(n_callee))})
+        checked[name] = tuple(_rebind(e, visible, name) for e in exprs)
+    missing = [f for f in CONTRACT_FUNCTIONS
+               if f not in _DERIVED and f not in _OPTIONAL and f not in checked]
     if missing:
         raise ValueError(f"spec lacks functions {missing}")
     if prog and "jacobian" not in checked:
@@ -205,7 +263,26 @@ def make_spec(
         param_index=param_index,
         nparams=int(nparams),
         program=tuple(prog),
+        calls=call_table,
     )
+
+
+def _check_calls(names: Sequence[str], calls: Mapping[str, Sequence[str]]
+                 ) -> dict[str, tuple[str, ...]]:
+    """``calls`` with each caller and callee a function of the spec, callees generated before
+    their caller and calling nothing themselves."""
+    out: dict[str, tuple[str, ...]] = {}
+    position = {n: k for k, n in enumerate(names)}
+    for caller, callees in calls.items():
+        if caller not in position:
+            raise ValueError(f"calls: {caller!r} is not a function of the spec")
+        for c in callees:
+            if c not in position or position[c] >= position[caller] or c in calls:
+                raise ValueError(f"calls: {caller!r} may call only functions generated before "
+                                 f"it that call nothing, not {c!r}")
+        if callees:
+            out[caller] = tuple(callees)
+    return out
 
 
 def _size(shape: tuple[int, ...]) -> int:
@@ -276,7 +353,7 @@ def load_spec(path: Path | str) -> Spec:
     ]
     return make_spec(
         data["order"], data["state"], data["params"], functions, nparams=data.get("nparams"),
-        program=program,
+        program=program, calls=data.get("calls"),
     )
 
 
@@ -284,7 +361,7 @@ def jacobian_expressions(spec: Spec) -> list[sympy.Expr]:
     """``d rhs_i / d z_j`` for i, j in 0..20, row-major (441 expressions)."""
     if spec.program:
         raise ValueError("the jacobian of a spec with a program must come with the spec")
-    return [sympy.diff(f, zj) for f in spec.functions["rhs"] for zj in spec.state]
+    return [sympy.diff(f, zj) for f in spec.functions["rhs"] for zj in spec.state[:NSTATE]]
 
 
 def program_closure(spec: Spec, exprs: Sequence[sympy.Expr]) -> list[tuple[sympy.Symbol,
@@ -312,7 +389,13 @@ def _kernels(spec: Spec, names: Mapping[sympy.Symbol, str]) -> list[Kernel]:
             exprs = list(spec.functions[fname])
         shape, description = CONTRACT_FUNCTIONS.get(fname, ((len(exprs),), fname))
         prelude = program_closure(spec, exprs)
-        kernels.append(build_kernel(fname, description, shape, exprs, taken, prelude=prelude))
+        calls = tuple(
+            (callee, spec.nin(callee),
+             tuple(call_symbol(callee, k) for k in range(spec.nout(callee))))
+            for callee in spec.calls.get(fname, ())
+        )
+        kernels.append(build_kernel(fname, description, shape, exprs, taken, prelude=prelude,
+                                    nin=spec.nin(fname), calls=calls))
     return kernels
 
 
@@ -361,7 +444,9 @@ def render_order(
         "order": order,
         "prefix": prefix,
         "macro": prefix.upper(),
-        "nstate": len(spec.state),
+        "nstate": contract.NSTATE,
+        "nstate_attitude": contract.NSTATE_ATTITUDE,
+        "contract_header": CONTRACT_HEADER,
         "nparams": spec.nparams,
         "state_names": [s.name for s in spec.state],
         "param_names": [
@@ -372,7 +457,8 @@ def render_order(
     state_index = {s: k for k, s in enumerate(spec.state)}
     param_index = dict(zip(spec.params, spec.param_index, strict=True))
     c_functions = [
-        c_function_context(k, f"{prefix}_{k.name}", state_index, param_index, names, max_statements)
+        c_function_context(k, f"{prefix}_{k.name}", state_index, param_index, names, max_statements,
+                           prefix=prefix)
         for k in kernels
     ]
     np_functions = [numpy_function_context(k, state_index, param_index, names) for k in kernels]
@@ -385,6 +471,36 @@ def render_order(
         text = render_template(template, templates_dir, **common, **context)
         written.append(_write(out_dir / files[template], text))
     return written
+
+
+def contract_context() -> dict[str, Any]:
+    """The numbers of :mod:`f2bp_sym.contract` as template variables (``f2bp_contract.h``).
+
+    Block macros are the block names upper-cased (``Pi1`` -> ``PI1``, ``I1_inv`` ->
+    ``I1_INV``); status codes and event kinds in the contract's order.
+    """
+
+    def blocks(bs: Sequence[contract.Block]) -> list[dict[str, Any]]:
+        return [{"macro": b.name.upper(), "start": b.start, "size": b.size} for b in bs]
+
+    return {
+        "nstate": contract.NSTATE,
+        "nstate_attitude": contract.NSTATE_ATTITUDE,
+        "state_blocks": blocks(contract.STATE_BLOCKS + contract.ATTITUDE_BLOCKS),
+        "param_blocks": blocks(contract.PARAM_BLOCKS),
+        "param_fixed": contract.PARAM_FIXED,
+        "status_codes": list(contract.STATUS_CODES.items()),
+        "event_kinds": list(contract.EVENT_KINDS.items()),
+    }
+
+
+def render_contract(out_dir: Path | str, *, templates_dir: Path | str | None = None) -> Path:
+    """Write ``f2bp_contract.h`` (the contract's layouts, status codes and event kinds as C
+    macros, independent of the order) into ``out_dir``; every ``f2bp_oN.h`` includes it."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    text = render_template("f2bp_contract.h.jinja", templates_dir, **contract_context())
+    return _write(out_dir / CONTRACT_HEADER, text)
 
 
 def tool_versions() -> dict[str, str]:
@@ -416,6 +532,9 @@ def render_package_files(
     init = render_template("generated_init.py.jinja", templates_dir, orders=orders)
     written = [_write(out_dir / "__init__.py", init)]
     hashes: dict[str, str] = {}
+    if (out_dir / CONTRACT_HEADER).is_file():
+        digest = hashlib.sha256((out_dir / CONTRACT_HEADER).read_bytes()).hexdigest()
+        hashes[CONTRACT_HEADER] = digest
     for order in orders:
         for fname in [f"expressions_o{order}.json", *order_file_names(order).values()]:
             path = out_dir / fname

@@ -37,6 +37,11 @@ class Kernel:
     shape: tuple[int, ...]
     temps: tuple[tuple[sympy.Symbol, sympy.Expr], ...]
     outputs: tuple[sympy.Expr, ...]
+    #: state entries read (``z[0 .. nin-1]``)
+    nin: int = 21
+    #: (callee, its nin, symbols of its outputs): functions evaluated first on the same state,
+    #: whose outputs the expressions read
+    calls: tuple[tuple[str, int, tuple[sympy.Symbol, ...]], ...] = ()
 
     @property
     def nout(self) -> int:
@@ -54,11 +59,16 @@ def build_kernel(
     exprs: Sequence[sympy.Expr],
     taken_names: Iterable[str],
     prelude: Sequence[tuple[sympy.Symbol, sympy.Expr]] = (),
+    nin: int = 21,
+    calls: Sequence[tuple[str, int, Sequence[sympy.Symbol]]] = (),
 ) -> Kernel:
     """CSE over all ``exprs`` at once (``order="canonical"``, temporaries ``x0, x1, ...``).
 
     ``prelude`` statements (a straight-line program the expressions read) are part of the
     CSE too; they keep their names and order, with temporaries defined just before first use.
+    ``calls`` are (function, its nin, output symbols): the generated code evaluates each
+    function on the same state first, and the expressions read its outputs through those
+    symbols.
     """
     exprs = [sympy.sympify(e) for e in exprs]
     expected = 1
@@ -79,6 +89,8 @@ def build_kernel(
         shape=tuple(shape),
         temps=tuple(temps),
         outputs=tuple(outputs),
+        nin=int(nin),
+        calls=tuple((c, int(n), tuple(syms)) for c, n, syms in calls),
     )
 
 
@@ -218,15 +230,22 @@ def c_function_context(
     param_index: Mapping[sympy.Symbol, int],
     names: Mapping[sympy.Symbol, str],
     max_statements: int,
+    prefix: str = "",
 ) -> dict[str, object]:
     """Template context of one C function, split into parts of at most ``max_statements``.
 
     With more than one part, each part is a static function; temporaries needed by a later
     part are stored in a work array ``w`` (one slot per such temporary) and read back there.
+    A function with calls evaluates ``<prefix>_<callee>(z, p, c_<callee>)`` into a stack array
+    first and reads its outputs there (such a function is never split).
     """
     if max_statements < 1:
         raise ValueError("max_statements must be positive")
+    calls, call_names = _call_context(kernel, "{buf}[{k}]")
+    names = {**names, **call_names}
     stmts = _statements(kernel)
+    if calls and len(stmts) > max_statements:
+        raise ValueError(f"{kernel.name}: a function with calls is not split")
     temp_set = {s for s, _ in kernel.temps}
     chunks = [stmts[i : i + max_statements] for i in range(0, len(stmts), max_statements)]
     chunks = chunks or [[]]
@@ -277,16 +296,33 @@ def c_function_context(
                 "operations": format_operations(counts),
             }
         )
+    for c in calls:
+        c["cname"] = f"{prefix}_{c['name']}"
     return {
         "name": kernel.name,
         "cname": cname,
         "description": kernel.description,
+        "nin": kernel.nin,
         "nout": kernel.nout,
         "shape": list(kernel.shape),
         "operations": format_operations(total),
         "parts": parts,
         "nwork": len(slots),
+        "calls": calls,
     }
+
+
+def _call_context(kernel: Kernel, pattern: str
+                  ) -> tuple[list[dict[str, object]], dict[sympy.Symbol, str]]:
+    """Template entries of the kernel's calls and the code names of the callees' outputs
+    (``pattern`` with ``buf`` the buffer name and ``k`` the output index)."""
+    calls: list[dict[str, object]] = []
+    names: dict[sympy.Symbol, str] = {}
+    for callee, nin, syms in kernel.calls:
+        buf = f"c_{callee}"
+        calls.append({"name": callee, "buffer": buf, "nin": nin, "nout": len(syms)})
+        names.update({s: pattern.format(buf=buf, k=k) for k, s in enumerate(syms)})
+    return calls, names
 
 
 def numpy_function_context(
@@ -295,7 +331,13 @@ def numpy_function_context(
     param_index: Mapping[sympy.Symbol, int],
     names: Mapping[sympy.Symbol, str],
 ) -> dict[str, object]:
-    """Template context of one NumPy function (outputs that are exactly zero are skipped)."""
+    """Template context of one NumPy function (outputs that are exactly zero are skipped).
+
+    A function with calls evaluates ``c_<callee> = <callee>(z[..., :nin], p)`` first (flat
+    outputs) and reads the callee's outputs there.
+    """
+    calls, call_names = _call_context(kernel, "{buf}[..., {k}]")
+    names = {**names, **call_names}
     printer = F2BPNumPyPrinter(symbol_names=names)
     used: set[sympy.Symbol] = set()
     for _, e in kernel.temps:
@@ -317,8 +359,10 @@ def numpy_function_context(
     return {
         "name": kernel.name,
         "description": kernel.description,
+        "nin": kernel.nin,
         "nout": kernel.nout,
         "shape": list(kernel.shape),
+        "calls": calls,
         "operations": format_operations(counts),
         "z": _inputs_used(used, state_index, names),
         "p": _inputs_used(used, param_index, names),

@@ -1,6 +1,7 @@
 """Symbols of the reduced phase space and of the parameters, in the contract's layout.
 
-State ``z = (R row-major (9), Pi1 (3), Pi2 (3), Gamma (3), P (3))`` (docs/architecture.md).
+State ``z = (R row-major (9), Pi1 (3), Pi2 (3), Gamma (3), P (3))`` (docs/architecture.md),
+and the attitude-augmented state ``y = (z, R1 row-major (9))``.
 Velocity-side symbols (``Omega1, Omega2, Gammadot``) are used by the Lagrangian side.
 All symbols are real.
 """
@@ -10,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import sympy as sp
+
+from .. import contract
 
 
 def _syms(names: str) -> list[sp.Symbol]:
@@ -33,6 +36,12 @@ P = sp.Matrix(_syms("P_x P_y P_z"))
 
 #: the 21 state coordinates in the contract's order
 Z: list[sp.Symbol] = list(R) + list(Pi1) + list(Pi2) + list(Gamma) + list(P)
+
+#: body 1's attitude (inertial frame <- body 1 frame), row-major, appended to z in the
+#: attitude-augmented state
+R1 = sp.Matrix(3, 3, _syms("R1_00 R1_01 R1_02 R1_10 R1_11 R1_12 R1_20 R1_21 R1_22"))
+#: the 30 coordinates of the attitude-augmented state y = [z, R1]
+Y: list[sp.Symbol] = Z + list(R1)
 
 Omega1 = sp.Matrix(_syms("Omega1_x Omega1_y Omega1_z"))
 Omega2 = sp.Matrix(_syms("Omega2_x Omega2_y Omega2_z"))
@@ -61,12 +70,9 @@ class ParamLayout:
 
 
 def integral_exponents(degree: int) -> list[tuple[int, int, int]]:
-    """Exponents (i, j, k) of one degree in the contract's order: i = n..0, j = n-i..0."""
-    out = []
-    for i in range(degree, -1, -1):
-        for j in range(degree - i, -1, -1):
-            out.append((i, j, degree - i - j))
-    return out
+    """Exponents (i, j, k) of one degree in the contract's order: i = n..0, j = n-i..0
+    (:func:`f2bp_sym.contract.integral_indices`)."""
+    return contract.integral_indices(degree)
 
 
 def integral_symbol(body: int, e: tuple[int, int, int]) -> sp.Symbol:
@@ -77,16 +83,19 @@ def integral_symbol(body: int, e: tuple[int, int, int]) -> sp.Symbol:
 def param_layout(order: int) -> ParamLayout:
     """Indices of every parameter symbol in ``p`` for a potential of the given order.
 
-    Layout (docs/architecture.md): G, m1, m2, I1 (9), I2 (9), K1 (9), K2 (9), then the
-    inertia integrals of degree 3..order of body 1, then of body 2. Symmetric matrices use the
-    row-major slot of their upper-triangle entry.
+    Layout (:data:`f2bp_sym.contract.PARAM_BLOCKS`, docs/architecture.md): G, m1, m2, I1 (9),
+    I2 (9), K1 = I1^-1 (9), K2 = I2^-1 (9), then the inertia integrals of degree 3..order of
+    body 1, then of body 2. Symmetric matrices use the row-major slot of their upper-triangle
+    entry.
     """
-    index: dict[sp.Symbol, int] = {G: 0, m1: 1, m2: 2}
-    for base, mat in ((3, I1), (12, I2), (21, K1), (30, K2)):
+    pb = contract.param_block
+    index: dict[sp.Symbol, int] = {G: pb("G").start, m1: pb("m1").start, m2: pb("m2").start}
+    for name, mat in (("I1", I1), ("I2", I2), ("I1_inv", K1), ("I2_inv", K2)):
+        base = pb(name).start
         for i in range(3):
             for j in range(i, 3):
                 index[mat[i, j]] = base + 3 * i + j
-    k = 39
+    k = contract.PARAM_FIXED
     for body in (1, 2):
         for n in range(3, order + 1):
             for e in integral_exponents(n):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 
+from .. import contract
 from ..definitions import state as s
 from .generic_potential import GenericSystem, derive_generic
 from .potential_program import potential_program
@@ -62,6 +63,8 @@ def export_json(order: int, path: Path) -> Path:
     funcs = function_table(g)
     _check_closed(prog, funcs, order)
     layout = s.param_layout(order)
+    if layout.size != contract.nparams(order) or len(s.Z) != contract.NSTATE:
+        raise RuntimeError(f"order {order}: layout disagrees with f2bp_sym.contract")
     params = [[sym.name, idx] for sym, idx in sorted(layout.index.items(), key=lambda t: t[1])]
     doc = {
         "generator": "f2bp-sym derive/derive_all.py (f2bp_sym.derivation.export)",
