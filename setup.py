@@ -60,6 +60,12 @@ def configured_orders() -> list[int]:
     return [int(n) for n in config["tool"]["f2bp-sym"]["orders"]]
 
 
+def _warn(text: str) -> None:
+    """A warning that pip shows (its log of the build) and that a warnings filter can catch."""
+    print(f"WARNING: f2bp-sym: {text}", flush=True)
+    warnings.warn(f"f2bp-sym: {text}", stacklevel=2)
+
+
 class BuildPyWithLibraries(build_py):
     """``build_py`` that also compiles the C library of every configured order."""
 
@@ -89,14 +95,15 @@ class BuildPyWithLibraries(build_py):
               flush=True)
         try:
             manifest = cbuild.prebuild(libraries, out)
-        except (cbuild.CompilerNotFoundError, cbuild.CompilerError) as exc:
-            warnings.warn(f"f2bp-sym: C libraries not built at install time ({exc}); they are "
-                          f"compiled at first use instead", stacklevel=1)
-            print(f"WARNING: f2bp-sym: C libraries not built at install time: {exc}",
-                  flush=True)
+        except cbuild.CompilerNotFoundError as exc:
+            _warn(f"C libraries not built at install time ({exc}); they are compiled at "
+                  f"first use instead (or the NumPy fallback runs without a compiler)")
             return
         for name, entry in manifest["libraries"].items():
             print(f"f2bp-sym: built {name} ({entry['file']}, inputs {entry['inputs'][:12]})")
+        for name, message in manifest["failed"].items():
+            _warn(f"{name} failed to compile at install time; it is compiled at first use "
+                  f"instead, where the error is raised:\n{message}")
 
 
 class BinaryDistribution(Distribution):

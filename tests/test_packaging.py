@@ -136,11 +136,17 @@ def test_prebuild_without_compiler_raises(tmp_path, monkeypatch):
 
 
 @pytest.mark.skipif(not HAS_CC, reason="needs a C compiler")
-def test_prebuild_failure_names_the_compiler_output(tmp_path):
+def test_prebuild_failure_is_recorded_and_the_others_built(tmp_path):
     gen, csrc = _fake_tree(tmp_path)
-    (csrc / "f2bp_b.c").write_text("int f2bp_b(void) { return 1 }\n")  # syntax error
-    with pytest.raises(cbuild.CompilerError, match="f2bp_b.c"):
-        cbuild.prebuild({"f2bp_o3": cbuild.library_inputs(3, gen, csrc)}, tmp_path / "lib")
+    good = cbuild.library_inputs(3, gen, csrc)
+    src, hdr = good
+    bad = ([*src[:2], ("f2bp_b.c", "int f2bp_b(void) { return 1 }\n")], hdr)  # syntax error
+    manifest = cbuild.prebuild({"f2bp_o3": good, "f2bp_bad": bad}, tmp_path / "lib")
+    assert sorted(manifest["libraries"]) == ["f2bp_o3"]
+    assert sorted(manifest["failed"]) == ["f2bp_bad"]
+    assert "f2bp_b.c" in manifest["failed"]["f2bp_bad"]  # the compiler's message
+    assert not (tmp_path / "lib" / "f2bp_bad.so").exists()
+    assert cbuild.prebuilt_library("f2bp_bad", cbuild.inputs_digest(*bad), tmp_path / "lib") is None
 
 
 # --------------------------------------------------------------------------------------------

@@ -460,12 +460,13 @@ def prebuilt_library(name: str, digest: str, folder: Path | str) -> Path | None:
 def prebuild(libraries: dict[str, tuple[Sequence[TextSource], Sequence[TextSource]]],
              out_dir: Path | str, *, jobs: int | None = None) -> dict:
     """Compile each ``name -> (sources, headers)`` of ``libraries`` with :data:`DEFAULT_FLAGS`
-    into ``out_dir/<name>.so`` (in parallel, ``jobs`` at a time) and write ``manifest.json``
-    (name -> file, :func:`inputs_digest`, flags, the compiler's first version line).
+    into ``out_dir/<name>.so`` (in parallel, ``jobs`` at a time) and write ``manifest.json``:
+    ``libraries`` maps each name built to its file, :func:`inputs_digest`, flags and the
+    compiler's first version line; ``failed`` maps each name whose compilation failed to the
+    compiler's message (those are compiled at first use, where the error is raised).
 
-    Returns the manifest.  Raises :class:`CompilerNotFoundError` without a compiler and
-    :class:`CompilerError` when a compilation fails (the install-time hook turns both into a
-    warning: the run time then compiles at first use)."""
+    Returns the manifest.  Raises :class:`CompilerNotFoundError` without a compiler (the
+    install-time hook turns it into a warning)."""
     from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415 - install time only
 
     out = Path(out_dir)
@@ -474,18 +475,23 @@ def prebuild(libraries: dict[str, tuple[Sequence[TextSource], Sequence[TextSourc
     version = _compiler_version(tuple(cc)).strip().splitlines()
     all_flags = [*DEFAULT_FLAGS, *_extra_flags_from_env()]
 
-    def one(item: tuple[str, tuple[Sequence[TextSource], Sequence[TextSource]]]) -> dict:
+    def one(item: tuple[str, tuple[Sequence[TextSource], Sequence[TextSource]]]) -> dict | str:
         name, (sources, headers) = item
         read = [_read_source(s) for s in sources]
         read_h = [_read_source(s) for s in headers]
-        _compile(name, cc, all_flags, [], read, read_h, out, out / f"{name}.so")
+        try:
+            _compile(name, cc, all_flags, [], read, read_h, out, out / f"{name}.so")
+        except CompilerError as exc:
+            return str(exc)
         return {"file": f"{name}.so", "inputs": inputs_digest(sources, headers),
                 "flags": all_flags, "compiler": version[0] if version else cc[0]}
 
     workers = max(1, min(len(libraries), jobs or os.cpu_count() or 1))
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        entries = dict(zip(libraries, pool.map(one, libraries.items()), strict=True))
-    manifest = {"version": _PREBUILT_VERSION, "libraries": entries}
+        results = dict(zip(libraries, pool.map(one, libraries.items()), strict=True))
+    manifest = {"version": _PREBUILT_VERSION,
+                "libraries": {k: v for k, v in results.items() if isinstance(v, dict)},
+                "failed": {k: v for k, v in results.items() if isinstance(v, str)}}
     (out / PREBUILT_MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     _MANIFESTS.pop(str(out), None)
     return manifest
