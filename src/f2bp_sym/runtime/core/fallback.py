@@ -17,8 +17,8 @@ around them (``csrc/f2bp_integrators.h``):
 * ``nonfinite`` when NaN/Inf appear (SciPy rejects such steps and shrinks h until its
   step-size floor; then the status is ``nonfinite`` rather than ``step_too_small``);
 * events (:mod:`.events`): after every accepted step each event function g is evaluated at the
-  step end; a sign change (rising: g from < 0 to >= 0, falling: from > 0 to <= 0, filtered by
-  the event's ``direction``) is located on the dense output with Brent's method
+  step end; a change of its sign class (rising: g from < 0 to >= 0, falling: from >= 0 to < 0,
+  filtered by the event's ``direction``) is located on the dense output with Brent's method
   (:func:`scipy.optimize.brentq`, to 4 eps |t|); a terminal event stops the run at the event
   time with the state set to the interpolant there (status ``event``); the event that stopped a
   run does not fire again on the same root when the run is resumed.
@@ -38,6 +38,7 @@ built, and its absence raises :class:`FallbackUnavailable`, naming both ways out
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -57,8 +58,6 @@ _STEP_TOO_SMALL = contract.STATUS_CODES["step_too_small"]
 _BAD_INPUT = contract.STATUS_CODES["bad_input"]
 _EVENT = contract.STATUS_CODES["event"]
 
-#: right-hand side evaluations per attempted DOP853 step in SciPy: 11 stages + f(y_new) (FSAL)
-_FEV_PER_ATTEMPT = 12
 #: SciPy's floor on rtol (scipy.integrate._ivp.common.validate_tol): 100 eps
 _RTOL_FLOOR = 100 * np.finfo(float).eps
 _EPS = np.finfo(float).eps
@@ -132,12 +131,13 @@ class _EventFunction:
         return y[contract.R1].reshape(3, 3) @ y[contract.GAMMA]
 
     def crossing(self, g0: float, g1: float) -> int:
-        """+1 / -1 for a rising / falling sign change the event looks for, else 0."""
-        if g0 < 0.0 <= g1:
-            return 1 if self.direction >= 0 else 0
-        if g0 > 0.0 >= g1:
-            return -1 if self.direction <= 0 else 0
-        return 0
+        """+1 / -1 when the sign class of g (g >= 0 or g < 0) changes from g0 to g1 upwards /
+        downwards and the event looks for that direction, else 0 (as the C loop)."""
+        up0, up1 = g0 >= 0.0, g1 >= 0.0
+        if up0 == up1:
+            return 0
+        d = 1 if up1 else -1
+        return d if self.direction in (0, d) else 0
 
     def counts(self, y: np.ndarray) -> bool:
         """The half-plane condition inplane . r > 0 at a root (always True for other kinds)."""
@@ -276,7 +276,8 @@ class ScipyDop853:
         n0 = st.nfev
         t_prev = self._t
         s.step()
-        attempts = (st.nfev - n0) // _FEV_PER_ATTEMPT
+        # each attempt evaluates the 11 stages after the first and f(y_new): n_stages calls
+        attempts = (st.nfev - n0) // self._DOP853.n_stages
         st.nsteps += attempts
         if s.status == "failed":
             st.nreject += attempts
@@ -343,12 +344,13 @@ class ScipyDop853:
         return None
 
     def _stop_at(self, hit: EventHit) -> None:
-        """Terminal event: the state becomes (t_ev, y(t_ev)); the fired event keeps g = 0 at the
-        restart, so its root does not fire again."""
+        """Terminal event: the state becomes (t_ev, y(t_ev)); at the restart the fired event is
+        on the after-crossing side of its root whatever g evaluates to there (g = 0 for a
+        rising, -DBL_MIN for a falling crossing), so the root does not fire again."""
         h_next = float(self._solver.h_abs)  # the step SciPy proposes after the last one
         self._start(hit.t, hit.y.copy())
         self._h_next = h_next
-        self._g[hit.index] = 0.0
+        self._g[hit.index] = 0.0 if hit.direction > 0 else -sys.float_info.min
 
     # ---- the loop
 
