@@ -24,7 +24,7 @@ from oracles import analytic  # noqa: E402
 
 import f2bp_sym  # noqa: E402
 from f2bp_sym import Event, F2BPInputError, Params, contract  # noqa: E402
-from f2bp_sym.runtime.core import backends  # noqa: E402
+from f2bp_sym.runtime.core import backends, cbuild  # noqa: E402
 from f2bp_sym.runtime.core.fallback import ScipyDop853  # noqa: E402
 
 STATUS = contract.STATUS_CODES
@@ -376,6 +376,8 @@ def _subprocess(code: str, tmp_path, **env):
 def test_no_compiler_selects_the_fallback_with_one_warning(tmp_path):
     """CC names a missing compiler and the library cache is empty: simulate warns once (one
     line) and integrates with the fallback; the orbit is the analytic one."""
+    if cbuild.PREBUILT_DIR.is_dir():
+        pytest.skip("C libraries prebuilt at install time: no compiler needed, no fallback")
     p, z0, pos, vel, mu = kepler_case()
     t = np.linspace(0.0, 4.0, 9)
     np.save(tmp_path / "case.npy", np.concatenate([p.vector, z0]))
