@@ -420,3 +420,28 @@ def test_no_compiler_and_no_scipy_names_both_ways_out(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "C compiler" in res.stdout and "SciPy" in res.stdout and "CC" in res.stdout
     assert "f2bp-sym[fallback]" in res.stdout
+
+
+def test_integrator_on_the_fallback():
+    """The public Integrator with backend="numpy" drives the fallback: propagate_until, a
+    restart by assigning .z (here: the analytic state, so the orbit continues unchanged),
+    propagate_grid; states and periapsis events follow the analytic orbit."""
+    p, z0, pos, vel, mu = kepler_case()
+    T = 2 * math.pi / math.sqrt(mu)
+    integ = f2bp_sym.Integrator(z0, p, rtol=1e-13, atol=1e-13, backend="numpy",
+                                events=[Event.periapsis()])
+    assert integ.propagate_until(0.7 * T) == "success"
+    assert integ.t == 0.7 * T
+    (r_ref,), (v_ref,) = analytic.kepler(pos, vel, mu, [0.7 * T])
+    assert np.abs(integ.z[contract.GAMMA] - r_ref).max() < 1e-10
+    z = integ.z
+    z[contract.GAMMA], z[contract.P] = r_ref, p.m * v_ref
+    z[contract.PI1] = np.cross(r_ref, p.m * v_ref)
+    integ.z = z
+    t = np.linspace(0.7 * T, 2.4 * T, 18)
+    sol = integ.propagate_grid(t)
+    assert sol.status == "success" and sol.backend == "numpy"
+    r_all, _ = analytic.kepler(pos, vel, mu, t)
+    assert np.abs(sol.z[:, contract.GAMMA] - r_all).max() < 1e-10
+    peri = anomaly_times(pos, vel, mu, [0.0], 2.4 * T)
+    np.testing.assert_allclose([e.t for e in integ.events], peri, rtol=0, atol=2e-11 * T)
