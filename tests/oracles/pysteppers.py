@@ -16,11 +16,13 @@ DOP853 tables are public (``DOP853_A`` ...) so that tests can compare them with 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import sys
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from f2bp_sym.contract import STATUS_CODES
+from f2bp_sym.contract import GAMMA, NSTATE, NSTATE_ATTITUDE, R1, STATUS_CODES
+from f2bp_sym.contract import P as P_BLOCK
 
 __all__ = [
     "DOP853_A",
@@ -28,10 +30,13 @@ __all__ = [
     "DOP853_BHH",
     "DOP853_DD",
     "DOP853_ER",
+    "Hit",
     "PyDop853",
     "PyRK4",
     "PySplitting",
     "StepStats",
+    "event_g",
+    "events_step",
     "sym3_eigen",
 ]
 
@@ -41,6 +46,7 @@ MAX_STEPS = STATUS_CODES["max_steps"]
 NONFINITE = STATUS_CODES["nonfinite"]
 STEP_TOO_SMALL = STATUS_CODES["step_too_small"]
 BAD_INPUT = STATUS_CODES["bad_input"]
+EVENT = STATUS_CODES["event"]
 
 
 @dataclass
@@ -173,15 +179,130 @@ def _check_times(t_eval: np.ndarray, t_first: float) -> bool:
                 and np.all(np.diff(t_eval) >= 0))
 
 
+# ---- events: port of f2bp_common.c (ev_g, ev_counts, ev_root, f2bp_events_step) ----------------
+
+
+@dataclass
+class Hit:
+    """An event found: time, index of the event, crossing direction, state there."""
+
+    t: float
+    index: int
+    direction: int
+    y: np.ndarray = field(repr=False)
+
+
+def event_g(ev, t: float, y: np.ndarray) -> float:
+    """g of an event (objects with ``kind``, ``value``, ``normal``): separation |Gamma| - value,
+    radial velocity Gamma . P, half-plane normal . (R1 Gamma), time t - value."""
+    if ev.kind == "separation":
+        g = y[GAMMA]
+        return math.sqrt(float(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])) - ev.value
+    if ev.kind == "radial_velocity":
+        g, pp = y[GAMMA], y[P_BLOCK]
+        return float(g[0] * pp[0] + g[1] * pp[1] + g[2] * pp[2])
+    if ev.kind == "half_plane":
+        r = y[R1].reshape(3, 3) @ y[GAMMA]
+        return float(np.dot(ev.normal, r))
+    return t - ev.value
+
+
+def _event_counts(ev, y: np.ndarray) -> bool:
+    if ev.kind != "half_plane":
+        return True
+    return float(np.dot(ev.inplane, y[R1].reshape(3, 3) @ y[GAMMA])) > 0.0
+
+
+def _event_root(ev, a: float, fa: float, b: float, fb: float, interp) -> float:
+    """Illinois regula falsi on g(t, y(t)) in [a, b], bisection when the bracket does not halve
+    in two iterations; the end of the final bracket on the side of b (after the crossing)."""
+    sb = fb >= 0.0
+    side = slow = 0
+    width = b - a
+    if ev.kind == "time":
+        return ev.value
+    for _ in range(200):
+        if not (b - a > 4.0 * _EPS * max(abs(a), abs(b))):
+            break
+        if slow >= 2:
+            c = a + 0.5 * (b - a)
+            slow = 0
+        else:
+            c = b - fb * ((b - a) / (fb - fa))
+            if not (a < c < b):
+                c = a + 0.5 * (b - a)
+        fc = event_g(ev, c, interp(c))
+        if (fc >= 0.0) == sb:
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        if b - a > 0.5 * width:
+            slow += 1
+        else:
+            slow = 0
+            width = b - a
+    return b
+
+
+def events_step(events, ta: float, ya: np.ndarray, tb: float, yb: np.ndarray, mem, prepare,
+                interp) -> tuple[list[Hit], int]:
+    """The hits of the accepted step [ta, tb] in time order, cut after the first terminal one,
+    and the position of that one (-1: none).  ``mem`` = (index, t, side) of the event that
+    stopped the run at ta, or None; ``prepare()`` is called before the first root search."""
+    hits: list[Hit] = []
+    prepared = False
+    for e, ev in enumerate(events):
+        ga, gb = event_g(ev, ta, ya), event_g(ev, tb, yb)
+        sa, sb = ga >= 0.0, gb >= 0.0
+        d = 1 if sb else -1
+        if mem is not None and mem[0] == e and mem[1] == ta:
+            sa = mem[2] > 0
+            ga = 0.0 if sa else -sys.float_info.min
+        if sa == sb or (ev.direction != 0 and ev.direction != d):
+            continue
+        if not prepared and prepare is not None:
+            prepare()
+        prepared = True
+        t_ev = _event_root(ev, ta, ga, tb, gb, interp)
+        y = interp(t_ev)
+        if not _event_counts(ev, y):
+            continue
+        hits.append(Hit(t_ev, e, d, y))
+    hits.sort(key=lambda h: h.t)  # stable: ties keep the order of the events
+    for i, h in enumerate(hits):
+        if events[h.index].terminal:
+            return hits[: i + 1], i
+    return hits, -1
+
+
+def _check_events(events, dim: int) -> list:
+    events = list(events)
+    for ev in events:
+        need = NSTATE_ATTITUDE if ev.kind == "half_plane" else NSTATE
+        if ev.kind != "time" and dim < need:
+            raise ValueError(f"event {ev.kind!r} needs a state of {need} entries, got {dim}")
+    return events
+
+
 class PyDop853:
-    """NumPy port of the C DOP853 (``f(y) -> ydot``)."""
+    """NumPy port of the C DOP853 (``f(y) -> ydot``), plain double arithmetic (the C's
+    ``precision="plain"``, its default for rtol >= 1e-13), with the C's events."""
 
     def __init__(self, f, y0, t0: float, *, rtol: float, atol: float, t_end: float,
                  h0: float = 0.0, hmax: float = 0.0, min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
+                 sep_index: int = -1, events=()) -> None:
         self.f = f
         self.y = np.array(y0, dtype=np.float64)
         self.dim = self.y.size
+        self.events = _check_events(events, self.dim)
+        self.hits: list[Hit] = []
+        self.mem = None
         self.t = float(t0)
         self.t_old = self.t
         self.h = 0.0
@@ -200,6 +321,10 @@ class PyDop853:
     def current(self) -> tuple[float, np.ndarray]:
         return self.t, self.y.copy()
 
+    def take_events(self) -> list[Hit]:
+        hits, self.hits = self.hits, []
+        return hits
+
     def _hinit(self) -> float:
         y, f0, rtol, atol = self.y, self.k[0], self.rtol, self.atol
         sk = atol + rtol * np.abs(y)
@@ -215,8 +340,8 @@ class PyDop853:
         h1 = max(1.0e-6, abs(h) * 1.0e-3) if not der12 > 1e-15 else (0.01 / der12) ** (1 / 8)
         return min(100 * abs(h), h1, self.hmax)
 
-    def _dense(self, te: float) -> np.ndarray:
-        s = (te - self.t_old) / self.h_old
+    def _dense(self, te: float, t_old: float | None = None, h: float | None = None) -> np.ndarray:
+        s = (te - (self.t_old if t_old is None else t_old)) / (self.h_old if h is None else h)
         s1 = 1.0 - s
         r = self.rc
         return r[0] + s * (r[1] + s1 * (r[2] + s * (r[3] + s1 * (r[4] + s * (
@@ -291,7 +416,8 @@ class PyDop853:
                             return NONFINITE
                         k[12] = kn
                         want_dense = te <= t_new
-                        if want_dense:
+
+                        def build_dense(y=y, ynew=ynew, h=h, kn=kn):
                             rc = self.rc
                             ydiff = ynew - y
                             bspl = h * k[0] - ydiff
@@ -304,6 +430,18 @@ class PyDop853:
                                 k[s] = f(y + h * (_A[s, :s] @ k[:s]))
                             st.nfev += 3
                             rc[4:8] = h * (rc[4:8] + _DD[:, 12:] @ k[12:])
+
+                        if want_dense:
+                            build_dense()
+                        hit = None
+                        if self.events:
+                            found, pos = events_step(
+                                self.events, t, y, t_new, ynew, self.mem,
+                                None if want_dense else build_dense,
+                                lambda tt, t=t, h=h: self._dense(tt, t, h))
+                            self.mem = None
+                            self.hits.extend(found)
+                            hit = found[pos] if pos >= 0 else None
                         self.t_old, self.h_old, self.t = t, h, t_new
                         self.y = ynew
                         k[0] = kn
@@ -313,6 +451,20 @@ class PyDop853:
                             hnew = min(abs(hnew), abs(h))
                         self.reject = self.nonfin = False
                         self.h = hnew
+                        if hit is not None:  # terminal: the outputs up to it, then the event
+                            while i < t_eval.size and t_eval[i] <= hit.t:
+                                te_i = float(t_eval[i])
+                                yout[i] = self.y if te_i == self.t else self._dense(te_i)
+                                st.nout += 1
+                                i += 1
+                            self.t, self.y = hit.t, hit.y.copy()
+                            self.t_old = self.t
+                            self.dense = False
+                            self.mem = (hit.index, self.t, hit.direction)
+                            k[0] = f(self.y)  # first-same-as-last: f at the new state
+                            st.nfev += 1
+                            ok = np.all(np.isfinite(self.y)) and np.all(np.isfinite(k[0]))
+                            return EVENT if ok else NONFINITE
                         if _below(self.y, self.min_sep, self.sep_index):
                             if self.dense:
                                 while i < t_eval.size and t_eval[i] <= self.t:
