@@ -28,6 +28,7 @@ TEST_C = r"""
 
 void f2bp_test_osc(const double *y, const double *p, double *out);
 void f2bp_test_kepler(const double *y, const double *p, double *out);
+void f2bp_test_kepler21(const double *y, const double *p, double *out);
 void f2bp_test_blowup(const double *y, const double *p, double *out);
 void f2bp_test_mac_potential(const double *z, const double *p, double *out);
 void f2bp_test_mac_rhs(const double *z, const double *p, double *out);
@@ -47,6 +48,22 @@ void f2bp_test_kepler(const double *y, const double *p, double *out)
     for (i = 0; i < 3; ++i) {
         out[i] = y[3 + i];
         out[3 + i] = -p[0] * y[i] / r3;
+    }
+}
+
+/* the Kepler problem in the Gamma (15..17) and P (18..20) slots of a 21-dim state (the other
+ * entries constant): Gamma' = P, P' = -mu Gamma / |Gamma|^3, mu = p[0] */
+void f2bp_test_kepler21(const double *y, const double *p, double *out)
+{
+    const double *G = y + 15;
+    const double r2 = G[0] * G[0] + G[1] * G[1] + G[2] * G[2], r3 = r2 * sqrt(r2);
+    int i;
+    for (i = 0; i < 15; ++i) {
+        out[i] = 0.0;
+    }
+    for (i = 0; i < 3; ++i) {
+        out[15 + i] = y[18 + i];
+        out[18 + i] = -p[0] * G[i] / r3;
     }
 }
 
@@ -390,28 +407,48 @@ def test_dop853_coefficients_match_scipy():
     np.testing.assert_array_equal(e3, scipy_coef.E3)
 
 
+def kepler21(y6):
+    """A 6-dim Kepler state [r, v] in the Gamma, P slots of a 21-dim state."""
+    y = np.zeros(21)
+    y[15:21] = y6
+    return y
+
+
+def floor_event(r_min):
+    """The old min_sep stop: a terminal separation event, falling."""
+    return S.EventSpec("separation", r_min, direction=-1, terminal=True)
+
+
 def test_dop853_collision_keeps_partial_output(lib):
-    """Radial infall from rest (r0 = 1, mu = 1): collision at t = pi / (2 sqrt(2))."""
+    """Radial infall from rest (r0 = 1, mu = 1), a terminal separation event at r = 0.05: the
+    run stops at the analytic time of r = 0.05 (cycloid x = (1 + cos eta) / 2,
+    t = (eta + sin eta) / (2 sqrt 2)), the outputs before it are kept and accurate."""
     t_coll = math.pi / (2 * math.sqrt(2))
     t = np.linspace(0, 2.0, 201)
     min_sep = 0.05
-    st = S.Dop853(lib, fp(lib, "f2bp_test_kepler"), [1.0], [1.0, 0, 0, 0, 0, 0], 0.0,
-                   rtol=1e-10, atol=1e-10, t_end=t[-1], min_sep=min_sep, sep_index=0)
+    eta = math.acos(2 * min_sep - 1)
+    t_hit = (eta + math.sin(eta)) / (2 * math.sqrt(2))
+    st = S.Dop853(lib, fp(lib, "f2bp_test_kepler21"), [1.0], kepler21([1.0, 0, 0, 0, 0, 0]),
+                  0.0, rtol=1e-12, atol=1e-12, t_end=t[-1], events=[floor_event(min_sep)])
     status, y = run(st, t)
-    assert status == cabi.COLLISION
+    assert status == cabi.EVENT
     n = st.stats.nout
     assert 0 < n < t.size
-    r = np.linalg.norm(y[:, :3], axis=1)
+    assert t[n - 1] <= t_hit < t[n]
+    r = np.linalg.norm(y[:, 15:18], axis=1)
     assert np.all(r >= min_sep)
-    assert t[n - 1] < t_coll
-    assert st.stats.t < t_coll
+    (hit,) = st.take_events()
+    assert hit.index == 0 and hit.direction == -1
+    assert abs(hit.t - t_hit) < 1e-9 * t_hit and t_hit < t_coll
     t_now, y_now = st.current()
-    assert np.linalg.norm(y_now[:3]) < min_sep
+    assert t_now == hit.t == st.stats.t
+    np.testing.assert_array_equal(y_now, hit.y)
+    assert abs(np.linalg.norm(y_now[15:18]) - min_sep) < 1e-9
     # outputs are accurate: radial infall x(t) from the cycloid parametrisation
     eta = np.linspace(0, math.pi * 0.999, 20001)
     tt = (eta + np.sin(eta)) / (2 * math.sqrt(2))
     xx = 0.5 * (1 + np.cos(eta))
-    np.testing.assert_allclose(y[:, 0], np.interp(t[:n], tt, xx), atol=1e-6)
+    np.testing.assert_allclose(y[:, 15], np.interp(t[:n], tt, xx), atol=1e-6)
 
 
 def test_dop853_singularity_stops(lib):
@@ -472,22 +509,22 @@ def test_rk4_output_rule(lib):
 
 
 def test_rk4_c_matches_numpy_port_and_collision(lib):
-    ptr = fp(lib, "f2bp_test_kepler")
+    ptr = fp(lib, "f2bp_test_kepler21")
     t = np.linspace(0, 2.0, 41)
 
     def f(y):
-        r3 = np.linalg.norm(y[:3]) ** 3
-        return np.concatenate([y[3:], -y[:3] / r3])
+        r3 = np.linalg.norm(y[15:18]) ** 3
+        return np.concatenate([np.zeros(15), y[18:21], -y[15:18] / r3])
 
-    kw = dict(h=1e-3, min_sep=0.05, sep_index=0)
-    st = S.Rk4(lib, ptr, [1.0], [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
+    y0 = kepler21([1.0, 0, 0, 0, 0, 0])
+    st = S.Rk4(lib, ptr, [1.0], y0, 0.0, h=1e-3, events=[floor_event(0.05)])
     sc, yc = run(st, t)
-    py = PS.PyRK4(f, [1.0, 0, 0, 0, 0, 0], 0.0, **kw)
-    sp, yp = run(py, t, dim=6)
-    assert sc == sp == cabi.COLLISION
+    py = PS.PyRK4(f, y0, 0.0, h=1e-3, min_sep=0.05, sep_index=15)
+    sp, yp = run(py, t, dim=21)
+    assert sc == cabi.EVENT and sp == cabi.COLLISION
     assert st.stats.nout == py.stats.nout and st.stats.nsteps == py.stats.nsteps
     assert np.abs(yc - yp).max() < 1e-12
-    assert np.all(np.linalg.norm(yc[:, :3], axis=1) >= 0.05)
+    assert np.all(np.linalg.norm(yc[:, 15:18], axis=1) >= 0.05)
 
 
 # ---- splitting ------------------------------------------------------------------------------
@@ -702,9 +739,9 @@ def test_splitting_collision(lib):
     z0[18:21] *= 0.05  # almost radial fall
     t = np.linspace(0, 20, 201)
     st = S.Splitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=0.01,
-                      min_sep=1.5)
+                     events=[floor_event(1.5)])
     status, y = run(st, t)
-    assert status == cabi.COLLISION
+    assert status == cabi.EVENT
     assert 0 < st.stats.nout < t.size
     assert np.all(np.linalg.norm(y[:, 15:18], axis=1) >= 1.5)
 
@@ -740,7 +777,7 @@ def test_integrators_compile_pedantic(tmp_path):
     sources, headers = S.integrator_sources()
     assert {"f2bp_dop853.c", "f2bp_gbs.c", "f2bp_rk4.c", "f2bp_splitting.c"} <= {
         name for name, _ in sources}
-    for name, text in headers:
+    for name, text in [*headers, S.contract_header()]:
         (tmp_path / name).write_text(text)
     names = []
     for name, _ in sources:

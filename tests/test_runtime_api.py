@@ -231,7 +231,7 @@ def standin_lib():
         "f2bp_test_standin",
         [("test_problems.c", TEST_C), ("o99.c", O99_C), *src,
          ("glue99.c", B._GLUE.format(N=99))],
-        headers=[("f2bp_o99.h", O99_H), *hdr],
+        headers=[("f2bp_o99.h", O99_H), steppers.contract_header(), *hdr],
     )
     return cabi.declare(cbuild.load_library(path))
 

@@ -34,6 +34,7 @@ __all__ = [
 ]
 
 SUCCESS: int = contract.STATUS_CODES["success"]
+#: reserved: the C steppers no longer return it (a minimum separation is a terminal event)
 COLLISION: int = contract.STATUS_CODES["collision"]
 MAX_STEPS: int = contract.STATUS_CODES["max_steps"]
 NONFINITE: int = contract.STATUS_CODES["nonfinite"]
@@ -99,8 +100,6 @@ class Options(ctypes.Structure):
         ("h", _D),
         ("hmax", _D),
         ("t_end", _D),
-        ("min_sep", _D),
-        ("sep_index", _L),
         ("max_steps", _L),
         ("order", _I),
         ("atol_vec", _VP),

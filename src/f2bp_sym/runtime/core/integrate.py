@@ -53,7 +53,7 @@ from ...contract import STATUS_CODES
 from . import backends as B
 from .errors import F2BPInputError
 from .solution import Solution
-from .steppers import Dop853, Gbs, Rk4, Splitting
+from .steppers import Dop853, EventSpec, Gbs, Rk4, Splitting
 
 __all__ = ["METHODS", "ORTHOGONALITY_TOL", "STATUSES", "Solution", "simulate"]
 
@@ -212,8 +212,9 @@ def simulate(
     the initial step of dop853 and gbs (optional).  ``reconstruct``: also integrate the attitude
     R1 of body 1 (dR1/dt = R1 hat(Omega1), augmented 30-dim system for dop853/gbs/rk4; internal
     for splitting).
-    ``min_separation``: stop (``status="collision"``) after the first step that ends with
-    ``|Gamma|`` below it.  ``progress``: True prints a progress line on stderr; a callable is
+    ``min_separation``: stop (``status="collision"``) where ``|Gamma|`` falls to it (a terminal
+    separation event, located on the method's interpolant; the outputs up to it are kept).
+    ``progress``: True prints a progress line on stderr; a callable is
     called as ``progress(t, fraction)`` between chunks (raising KeyboardInterrupt there stops the
     run like Ctrl-C).  ``max_steps``: limit on the number of (attempted) steps.
     """
@@ -287,34 +288,30 @@ def simulate(
             f"method {method!r} needs a C compiler (none found); without one only 'dop853' "
             f"runs (SciPy's DOP853 on the generated NumPy code)"
         )
+    # min_separation: a terminal event where |Gamma| falls to it
+    floor = (EventSpec("separation", min_sep, direction=-1, terminal=True),) if min_sep > 0 else ()
     if method == "dop853":
         kw = dict(rtol=rtol, atol=atol, t_end=t_end, h0=h or 0.0,
-                  hmax=(t_end - t0) if t_end > t0 else 0.0, min_sep=min_sep, sep_index=15)
+                  hmax=(t_end - t0) if t_end > t0 else 0.0)
         if is_c:
             fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
-            stepper = Dop853(be.lib, fn, pvec, y0, t0, **kw)
+            stepper = Dop853(be.lib, fn, pvec, y0, t0, events=floor, **kw)
         else:
-            from types import SimpleNamespace  # noqa: PLC0415
-
             from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
 
             f = be.rhs_attitude_fn(pvec) if augmented else be.rhs_fn(pvec)
-            floor = SimpleNamespace(kind="separation", value=min_sep, direction=-1,
-                                    terminal=True, normal=None, inplane=None)
             stepper = ScipyDop853(f, y0, t0, rtol=rtol, atol=atol, t_end=t_end, h0=h or 0.0,
-                                  hmax=kw["hmax"], events=(floor,) if min_sep > 0 else ())
+                                  hmax=kw["hmax"], events=floor)
     elif method == "gbs":
         fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
         stepper = Gbs(be.lib, fn, pvec, y0, t0, rtol=rtol, atol=atol, t_end=t_end,
-                      h0=h or 0.0, hmax=(t_end - t0) if t_end > t0 else 0.0,
-                      min_sep=min_sep, sep_index=15)
+                      h0=h or 0.0, hmax=(t_end - t0) if t_end > t0 else 0.0, events=floor)
     elif method == "rk4":
-        kw = dict(h=h, min_sep=min_sep, sep_index=15)
         fn = be.rhs_attitude_ptr if augmented else be.rhs_ptr
-        stepper = Rk4(be.lib, fn, pvec, y0, t0, **kw)
+        stepper = Rk4(be.lib, fn, pvec, y0, t0, h=h, events=floor)
     else:
-        kw = dict(h=h, order=splitting_order, R1_0=r1, min_sep=min_sep)
-        stepper = Splitting(be.lib, be.potential_ptr, pvec, z0, t0, **kw)
+        stepper = Splitting(be.lib, be.potential_ptr, pvec, z0, t0, h=h, order=splitting_order,
+                            R1_0=r1, events=floor)
 
     # ---- run in chunks (step budgets) of about 0.1 s
     n_out = t_eval.size
@@ -368,7 +365,7 @@ def simulate(
             f"outputs kept"
         )
     else:
-        if status == STATUS_CODES["event"]:  # the fallback's terminal min_separation event
+        if status == STATUS_CODES["event"]:  # the terminal min_separation event
             status = B.COLLISION
         status_name = B.STATUS[status]
         if status == B.SUCCESS:
@@ -376,8 +373,8 @@ def simulate(
         elif status == B.COLLISION:
             sep = float(np.linalg.norm(stepper.current()[1][15:18]))
             message = (
-                f"collision: |Gamma| = {sep:.6g} < min_separation = {min_sep:.6g} after the "
-                f"step ending at t = {t_reached:.17g}; {n} of {n_out} outputs kept"
+                f"collision: |Gamma| = {sep:.6g} reached min_separation = {min_sep:.6g} at "
+                f"t = {t_reached:.17g}; {n} of {n_out} outputs kept"
             )
         elif status == B.MAX_STEPS:
             message = (

@@ -20,6 +20,7 @@ library that holds the integrators (``CBackend.lib``, or
 from __future__ import annotations
 
 import ctypes
+import importlib.util
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -42,11 +43,15 @@ __all__ = [
     "Splitting",
     "StepStats",
     "build_integrator_library",
+    "contract_header",
     "integrator_sources",
 ]
 
 #: folder of the C sources and headers of the steppers
 CSRC = Path(__file__).resolve().parent / "csrc"
+GENERATED_PACKAGE = "f2bp_sym._generated"
+#: the generated header with the contract's numbers, included by f2bp_integrators.h
+CONTRACT_HEADER = "f2bp_contract.h"
 
 
 def integrator_sources() -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
@@ -57,14 +62,35 @@ def integrator_sources() -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
     return src, hdr
 
 
+def contract_header() -> tuple[str, str]:
+    """``("f2bp_contract.h", text)``: the generated contract header that f2bp_integrators.h
+    includes (state offsets, status codes, event kinds), from the package
+    ``f2bp_sym._generated``."""
+    spec = importlib.util.find_spec(GENERATED_PACKAGE)
+    for folder in (spec.submodule_search_locations or ()) if spec is not None else ():
+        path = Path(folder) / CONTRACT_HEADER
+        if path.is_file():
+            return CONTRACT_HEADER, path.read_text()
+    from importlib import resources  # noqa: PLC0415 - e.g. an installation in a zip file
+
+    res = resources.files(GENERATED_PACKAGE) / CONTRACT_HEADER
+    if not res.is_file():
+        raise FileNotFoundError(f"{CONTRACT_HEADER} not found in {GENERATED_PACKAGE}: run "
+                                f"`make derive`")
+    return CONTRACT_HEADER, res.read_text()
+
+
 def build_integrator_library(
     name: str,
     extra_sources: Sequence[tuple[str, str]] = (),
     extra_headers: Sequence[tuple[str, str]] = (),
 ) -> ctypes.CDLL:
     """Compile the integrators with extra sources (e.g. a test right-hand side), load the
-    library and declare its entry points (:func:`cabi.declare`)."""
+    library and declare its entry points (:func:`cabi.declare`); the generated contract
+    header is added unless ``extra_headers`` has one."""
     src, hdr = integrator_sources()
+    if not any(name_ == CONTRACT_HEADER for name_, _ in extra_headers):
+        hdr.append(contract_header())
     path = cbuild.build_shared_library(
         name, [*src, *extra_sources], headers=[*hdr, *extra_headers]
     )
@@ -147,8 +173,10 @@ def _event_array(events: Sequence[Any]) -> ctypes.Array | None:
         arr[i].terminal = 1 if getattr(ev, "terminal", False) else 0
         arr[i].value = value
         for name in ("normal", "inplane"):
-            vec = np.asarray(getattr(ev, name, EventSpec.__dataclass_fields__[name].default),
-                             dtype=np.float64).reshape(-1)
+            vec = getattr(ev, name, None)
+            if vec is None:  # only half-plane events use them
+                vec = EventSpec.__dataclass_fields__[name].default
+            vec = np.asarray(vec, dtype=np.float64).reshape(-1)
             if vec.size != 3 or not np.all(np.isfinite(vec)):
                 raise F2BPInputError(f"event {name} must be 3 finite numbers, got {vec}")
             getattr(arr[i], name)[:] = vec.tolist()
@@ -177,7 +205,7 @@ class _Stepper:
         n_ev = 0 if self._events is None else len(self._events)
         self._opt.nevents = n_ev
         if n_ev:
-            self._hit_buf = (cabi.EventHit * max(16, 2 * n_ev))()
+            self._hit_buf = (cabi.EventHit * max(16, 2 * n_ev))()  # >= n_ev (C requires it)
             self._hit_y = np.zeros((len(self._hit_buf), self.dim))
             self._opt.events = ctypes.addressof(self._events)
             self._opt.hits = ctypes.addressof(self._hit_buf)
@@ -256,7 +284,7 @@ class _Adaptive(_Stepper):
     _init_fn: Any
 
     def __init__(self, lib, fn, p, y0, t0, *, rtol, atol, h0, hmax, t_end, events,
-                 error_mask, min_sep, sep_index) -> None:
+                 error_mask) -> None:
         super().__init__(lib, fn, p, events)
         y0 = self._check_y(y0)
         self.dim = y0.size
@@ -281,8 +309,6 @@ class _Adaptive(_Stepper):
         o.h = float(h0 or 0.0)
         o.hmax = float(hmax or 0.0)
         o.t_end = float(t_end)
-        o.min_sep = float(min_sep or 0.0)
-        o.sep_index = int(sep_index)
         o.atol_vec = _addr(self._atol_vec)
         o.error_mask = _addr(self._mask)
         self._setup_events()
@@ -333,15 +359,13 @@ class Dop853(_Adaptive):
     def __init__(self, lib: ctypes.CDLL, fn: int, p: Any, y0: Any, t0: float, *, rtol: float,
                  atol: float | np.ndarray, h0: float = 0.0, hmax: float = 0.0,
                  t_end: float = math.inf, precision: str = "auto",
-                 events: Sequence[Any] = (), error_mask: np.ndarray | None = None,
-                 min_sep: float = 0.0, sep_index: int = -1) -> None:
+                 events: Sequence[Any] = (), error_mask: np.ndarray | None = None) -> None:
         if precision not in cabi.DOP853_PRECISION:
             raise ValueError(f"precision must be one of {tuple(cabi.DOP853_PRECISION)}, "
                              f"got {precision!r}")
         self.precision = precision
         super().__init__(lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h0, hmax=hmax,
-                         t_end=t_end, events=events, error_mask=error_mask, min_sep=min_sep,
-                         sep_index=sep_index)
+                         t_end=t_end, events=events, error_mask=error_mask)
 
     def _bind(self) -> None:
         lib = self._lib
@@ -364,15 +388,13 @@ class Gbs(_Adaptive):
     def __init__(self, lib: ctypes.CDLL, fn: int, p: Any, y0: Any, t0: float, *, rtol: float,
                  atol: float | np.ndarray, h0: float = 0.0, hmax: float = 0.0,
                  t_end: float = math.inf, sequence: str = "romberg",
-                 events: Sequence[Any] = (), error_mask: np.ndarray | None = None,
-                 min_sep: float = 0.0, sep_index: int = -1) -> None:
+                 events: Sequence[Any] = (), error_mask: np.ndarray | None = None) -> None:
         if sequence not in cabi.GBS_SEQUENCES:
             raise ValueError(f"sequence must be one of {tuple(cabi.GBS_SEQUENCES)}, "
                              f"got {sequence!r}")
         self.sequence = sequence
         super().__init__(lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h0, hmax=hmax,
-                         t_end=t_end, events=events, error_mask=error_mask, min_sep=min_sep,
-                         sep_index=sep_index)
+                         t_end=t_end, events=events, error_mask=error_mask)
 
     def _bind(self) -> None:
         lib = self._lib
@@ -392,8 +414,7 @@ class Rk4(_Stepper):
     output interval is divided into equal steps <= h)."""
 
     def __init__(self, lib: ctypes.CDLL, fn: int, p: Any, y0: Any, t0: float, *, h: float,
-                 events: Sequence[Any] = (), min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
+                 events: Sequence[Any] = ()) -> None:
         super().__init__(lib, fn, p, events)
         y0 = self._check_y(y0)
         self.dim = y0.size
@@ -402,8 +423,6 @@ class Rk4(_Stepper):
         self._current_fn = lib.f2bp_rk4_current
         self._work = np.zeros(lib.f2bp_rk4_work_size(self.dim))
         self._opt.h = float(h)
-        self._opt.min_sep = float(min_sep or 0.0)
-        self._opt.sep_index = int(sep_index)
         self._setup_events()
         self.reset(t0, y0)
 
@@ -422,18 +441,20 @@ class Splitting(_Stepper):
     dim = contract.NSTATE_ATTITUDE
 
     def __init__(self, lib: ctypes.CDLL, potential_fn: int, p: Any, z0: Any, t0: float, *,
-                 h: float, order: int = 2, R1_0: Any = None, events: Sequence[Any] = (),
-                 min_sep: float = 0.0) -> None:
+                 h: float, order: int = 2, R1_0: Any = None,
+                 events: Sequence[Any] = ()) -> None:
         super().__init__(lib, potential_fn, p, events)
         lib = self._lib
         self._work = np.zeros(lib.f2bp_splitting_work_size())
         self._opt.h = float(h)
         self._opt.order = int(order)
-        self._opt.min_sep = float(min_sep or 0.0)
         self._setup_events()
         z0 = np.ascontiguousarray(z0, dtype=np.float64).reshape(-1)
-        r1 = np.eye(3) if R1_0 is None else np.asarray(R1_0, dtype=np.float64)
-        self.reset(t0, np.concatenate([z0, r1.reshape(9)]))
+        if z0.size == self.dim and R1_0 is None:  # [z, R1] given
+            self.reset(t0, z0)
+        else:
+            r1 = np.eye(3) if R1_0 is None else np.asarray(R1_0, dtype=np.float64)
+            self.reset(t0, np.concatenate([z0, r1.reshape(-1)]))
 
     def reset(self, t: float, y: Any) -> None:
         """Restart at (t, y30 = [z, R1]) (a fresh step grid, event memory cleared); the stats

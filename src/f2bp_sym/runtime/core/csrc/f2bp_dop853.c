@@ -158,6 +158,7 @@ typedef struct dop_state {
     int dense;    /* dense output of [t_old, t] is available */
     int nonfin;   /* the last rejection came from non-finite values */
     int prec;     /* requested precision mode (F2BP_DOP853_AUTO, ...) */
+    f2bp_ev_memory mem; /* event memory (terminal events) */
 } dop_state;
 
 #define DOP_HDR F2BP_DOUBLES(sizeof(dop_state))
@@ -174,6 +175,7 @@ int f2bp_dop853_init(double *work, long n, double t0, const double *y0)
     st->t = t0;
     st->t_old = t0;
     st->prec = F2BP_DOP853_AUTO;
+    st->mem.index = -1;
     memcpy(work + DOP_HDR, y0, (size_t)n * sizeof(double));
     return F2BP_STATUS_SUCCESS;
 }
@@ -267,6 +269,68 @@ static int dop_output(const double *y, const double *rc, long n, double t, doubl
 }
 
 
+/* the 7th-order dense output of the accepted step [t, t + h] from y to ynew (stages k, with
+ * k_12 = f(ynew)): rc (8 n), three extra stages (k_13..k_15, y1 scratch) */
+static void dop_build_dense(long n, f2bp_rhs_fn f, const double *p, double h, const double *y,
+                            const double *ynew, double *k, double *rc, double *y1,
+                            f2bp_stats *stats)
+{
+    const double *kn = k + 12 * n;
+    long j;
+    int r, s;
+    for (j = 0; j < n; ++j) {
+        const double ydiff = ynew[j] - y[j], bspl = h * k[j] - ydiff;
+        rc[j] = y[j];
+        rc[n + j] = ydiff;
+        rc[2 * n + j] = bspl;
+        rc[3 * n + j] = ydiff - h * kn[j] - bspl;
+        for (r = 0; r < 4; ++r) {
+            double acc = 0.0;
+            for (s = 0; s < 12; ++s) {
+                acc += DOP_D[r][s] * k[s * n + j];
+            }
+            rc[(4 + r) * n + j] = acc;
+        }
+    }
+    for (s = 13; s < 16; ++s) {
+        dop_stage_arg(n, y, h, k, s, y1);
+        f(y1, p, k + s * n);
+    }
+    stats->nfev += 3;
+    for (j = 0; j < n; ++j) {
+        for (r = 0; r < 4; ++r) {
+            double acc = rc[(4 + r) * n + j];
+            for (s = 12; s < 16; ++s) {
+                acc += DOP_D[r][s] * k[s * n + j];
+            }
+            rc[(4 + r) * n + j] = h * acc;
+        }
+    }
+}
+
+/* events: the step being accepted and its dense output */
+typedef struct dop_ev_ctx {
+    long n;
+    f2bp_rhs_fn f;
+    const double *p;
+    double h, t_old, tolo;
+    const double *y, *ynew;
+    double *k, *rc, *y1;
+} dop_ev_ctx;
+
+static void dop_ev_prepare(void *vctx, f2bp_stats *stats)
+{
+    dop_ev_ctx *c = (dop_ev_ctx *)vctx;
+    dop_build_dense(c->n, c->f, c->p, c->h, c->y, c->ynew, c->k, c->rc, c->y1, stats);
+}
+
+static void dop_ev_interp(void *vctx, double t, double *y, f2bp_stats *stats)
+{
+    const dop_ev_ctx *c = (const dop_ev_ctx *)vctx;
+    (void)stats;
+    dop_dense(c->rc, c->n, c->t_old, c->tolo, c->h, t, y);
+}
+
 int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     const double *t_eval, long nout, double *yout,
                     const f2bp_options *opt, f2bp_stats *stats)
@@ -286,10 +350,10 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                      (prec == F2BP_DOP853_AUTO && rtol < F2BP_DOP853_COMPENSATED_RTOL);
     int status = F2BP_STATUS_SUCCESS;
     long i, j;
-    int s, r;
+    int s;
 
     if (n <= 0 || nout < 0 || !(rtol > 0.0) || !(atol >= 0.0) ||
-        (opt->sep_index >= 0 && opt->sep_index + 3 > n) ||
+        !f2bp_events_valid(opt, n) ||
         !f2bp_check_times(t_eval, nout, dense ? t_old : t) || (nout > 0 && t_eval[nout - 1] > t_end)) {
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
@@ -303,10 +367,6 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         stats->nfev += 1;
         if (!f2bp_all_finite(y, n) || !f2bp_all_finite(k, n)) {
             status = F2BP_STATUS_NONFINITE;
-            goto done;
-        }
-        if (f2bp_below_floor(y, opt)) {
-            status = F2BP_STATUS_COLLISION;
             goto done;
         }
         if (opt->h > 0.0) {
@@ -327,6 +387,10 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             int last = 0;
             if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
                 status = F2BP_STATUS_MAX_STEPS;
+                goto done;
+            }
+            if (f2bp_events_full(opt, stats)) {
+                status = F2BP_STATUS_EVENT; /* the caller drains the hit buffer */
                 goto done;
             }
             if (0.1 * fabs(h) <= fabs(t) * DBL_EPSILON || !(h > 0.0)) {
@@ -401,6 +465,7 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             if (err <= 1.0) {
                 /* accepted */
                 int want_dense;
+                long ev_hit = -1;
                 double *kn = k + 12 * n;
                 if (last) {
                     t_new = t_end;
@@ -421,34 +486,25 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 /* dense output only when an output time falls inside this step */
                 want_dense = te <= t_new;
                 if (want_dense) {
-                    for (j = 0; j < n; ++j) {
-                        const double ydiff = ynew[j] - y[j], bspl = h * k[j] - ydiff;
-                        rc[j] = y[j];
-                        rc[n + j] = ydiff;
-                        rc[2 * n + j] = bspl;
-                        rc[3 * n + j] = ydiff - h * kn[j] - bspl;
-                        for (r = 0; r < 4; ++r) {
-                            double acc = 0.0;
-                            for (s = 0; s < 12; ++s) {
-                                acc += DOP_D[r][s] * k[s * n + j];
-                            }
-                            rc[(4 + r) * n + j] = acc;
-                        }
-                    }
-                    for (s = 13; s < 16; ++s) {
-                        dop_stage_arg(n, y, h, k, s, y1);
-                        f(y1, p, k + s * n);
-                    }
-                    stats->nfev += 3;
-                    for (j = 0; j < n; ++j) {
-                        for (r = 0; r < 4; ++r) {
-                            double acc = rc[(4 + r) * n + j];
-                            for (s = 12; s < 16; ++s) {
-                                acc += DOP_D[r][s] * k[s * n + j];
-                            }
-                            rc[(4 + r) * n + j] = h * acc;
-                        }
-                    }
+                    dop_build_dense(n, f, p, h, y, ynew, k, rc, y1, stats);
+                }
+                if (opt->nevents > 0) {
+                    dop_ev_ctx ec;
+                    ec.n = n;
+                    ec.f = f;
+                    ec.p = p;
+                    ec.h = h;
+                    ec.t_old = t;
+                    ec.tolo = tlo;
+                    ec.y = y;
+                    ec.ynew = ynew;
+                    ec.k = k;
+                    ec.rc = rc;
+                    ec.y1 = y1;
+                    ev_hit = f2bp_events_step(opt, n, t, y, t_new, ynew, &st->mem,
+                                              want_dense ? NULL : dop_ev_prepare, dop_ev_interp,
+                                              &ec, stats);
+                    st->mem.index = -1;
                 }
                 t_old = t;
                 tolo = tlo;
@@ -470,20 +526,29 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 reject = 0;
                 nonfin = 0;
                 h = hnew;
-                if (f2bp_below_floor(y, opt)) {
-                    /* outputs inside this step, as long as the interpolant is above the floor */
-                    if (dense) {
-                        for (; i < nout && t_eval[i] <= t; ++i) {
-                            double *row = yout + i * n;
-                            dop_output(y, rc, n, t, tlo, t_old, tolo, h_old, dense, t_eval[i],
-                                       row);
-                            if (f2bp_below_floor(row, opt)) {
-                                break;
-                            }
-                            stats->nout += 1;
-                        }
+                if (ev_hit >= 0) {
+                    /* terminal event: the outputs up to it, then the state at the event */
+                    const f2bp_event_hit *hh = opt->hits + ev_hit;
+                    for (; i < nout && t_eval[i] <= hh->t; ++i) {
+                        dop_output(y, rc, n, t, tlo, t_old, tolo, h_old, 1, t_eval[i],
+                                   yout + i * n);
+                        stats->nout += 1;
                     }
-                    status = F2BP_STATUS_COLLISION;
+                    t = hh->t;
+                    tlo = 0.0;
+                    memcpy(y, opt->hit_y + ev_hit * n, (size_t)n * sizeof(double));
+                    memset(ylo, 0, (size_t)n * sizeof(double));
+                    t_old = t;
+                    tolo = 0.0;
+                    dense = 0;
+                    st->mem.index = hh->index;
+                    st->mem.t = t;
+                    st->mem.side = hh->direction;
+                    f(y, p, k); /* first-same-as-last: f at the new state */
+                    stats->nfev += 1;
+                    status = f2bp_all_finite(y, n) && f2bp_all_finite(k, n)
+                                 ? F2BP_STATUS_EVENT
+                                 : F2BP_STATUS_NONFINITE;
                     goto done;
                 }
             } else {

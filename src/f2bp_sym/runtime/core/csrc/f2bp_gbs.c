@@ -89,6 +89,7 @@ typedef struct gbs_state {
     int ds;                /* degree parameter S of that dense output */
     int sint;              /* S of the step of eint */
     int seq;               /* step-number sequence (F2BP_GBS_SEQ_*) */
+    f2bp_ev_memory mem;    /* event memory (terminal events) */
 } gbs_state;
 
 #define GW_HDR F2BP_DOUBLES(sizeof(gbs_state))
@@ -113,6 +114,7 @@ int f2bp_gbs_init(double *work, long n, double t0, const double *y0)
     st->t = t0;
     st->t_old = t0;
     st->seq = F2BP_GBS_SEQ_ROMBERG;
+    st->mem.index = -1;
     memcpy(work + GW_HDR + GV_Y * n, y0, (size_t)n * sizeof(double));
     return F2BP_STATUS_SUCCESS;
 }
@@ -421,6 +423,64 @@ static int gbs_output(const double *w, long n, double te, double *row)
     return 1;
 }
 
+/* events: the step being accepted.  Roots are located on its dense output (built for the
+ * events when no output time needed it) when the dense output's error estimate is within the
+ * tolerance, else by re-stepping: the state at t_a + s is the extrapolation step of size s from
+ * the step's start with the same rows (the tableau and the midpoint data are scratch by then) */
+typedef struct gbs_ev_ctx {
+    long n;
+    f2bp_rhs_fn f;
+    const double *p;
+    double *D, *T, *TL;
+    const gbs_chain *ch;
+    int kc;
+    const int *seq;
+    double H;
+    const double *f0, *fnew, *dy;
+    double *P, *scal;
+    const double *y, *ylo, *ynew;
+    double t, tlo, rtol, atol;
+    const double *atol_vec;
+    int S;
+    double eint; /* error estimate of the dense output P */
+} gbs_ev_ctx;
+
+static void gbs_ev_prepare(void *vctx, f2bp_stats *stats)
+{
+    gbs_ev_ctx *c = (gbs_ev_ctx *)vctx;
+    long i;
+    (void)stats;
+    for (i = 0; i < c->n; ++i) {
+        c->scal[i] = (c->atol_vec ? c->atol_vec[i] : c->atol) +
+                     fmax(c->rtol, GBS_DEPS) * fmax(fabs(c->y[i]), fabs(c->ynew[i]));
+    }
+    c->S = gbs_dense(c->n, c->D, c->kc, c->seq, c->H, c->f0, c->fnew, c->dy, c->P, c->scal,
+                     &c->eint);
+}
+
+static void gbs_ev_interp(void *vctx, double t, double *y, f2bp_stats *stats)
+{
+    const gbs_ev_ctx *c = (const gbs_ev_ctx *)vctx;
+    const long n = c->n;
+    double s;
+    long i;
+    int j;
+    if (c->eint <= GBS_DTOL) {
+        gbs_dense_eval(c->P, c->S, n, c->y, c->ylo, c->t, c->tlo, c->H, t, y);
+        return;
+    }
+    s = (t - c->t) - c->tlo;
+    for (j = 1; j <= c->kc; ++j) {
+        gbs_row(c->f, c->p, n, c->y, c->ylo, c->f0, s, c->seq[j - 1], c->ch,
+                c->D + (long)(j - 1) * 4 * n, &stats->nfev);
+        gbs_extrapolate(n, c->T, c->TL, j, c->seq, c->ch->t1, c->ch->t1lo);
+    }
+    for (i = 0; i < n; ++i) {
+        const long q = (long)(c->kc - 1) * n + i;
+        y[i] = c->y[i] + (c->ylo[i] + (c->T[q] + c->TL[q]));
+    }
+}
+
 int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                  const double *t_eval, long nout, double *yout,
                  const f2bp_options *opt, f2bp_stats *stats)
@@ -440,6 +500,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     const double hmax = opt->hmax > 0.0 ? opt->hmax : HUGE_VAL, t_end = opt->t_end;
     const double rtol = opt->rtol, atol = opt->atol, *atol_vec = opt->atol_vec;
     int status = F2BP_STATUS_SUCCESS, j;
+    long ev_hit;
     long i, c;
 
     ch.za = V + GV_ZA * n;
@@ -455,7 +516,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         A[j] = A[j - 1] + (double)(seq[j - 1] - 1);
     }
     if (n <= 0 || nout < 0 || !(rtol > 0.0) || !(atol >= 0.0) ||
-        (opt->sep_index >= 0 && opt->sep_index + 3 > n) ||
+        !f2bp_events_valid(opt, n) ||
         !f2bp_check_times(t_eval, nout, st->dense ? st->t_old : t) ||
         (nout > 0 && t_eval[nout - 1] > t_end)) {
         status = F2BP_STATUS_BAD_INPUT;
@@ -470,10 +531,6 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         stats->nfev += 1;
         if (!f2bp_all_finite(y, n) || !f2bp_all_finite(f0, n)) {
             status = F2BP_STATUS_NONFINITE;
-            goto done;
-        }
-        if (f2bp_below_floor(y, opt)) {
-            status = F2BP_STATUS_COLLISION;
             goto done;
         }
         if (opt->h > 0.0) {
@@ -498,6 +555,10 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             int last = 0, land = 0, kc = 0, accept = 0, knew;
             if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
                 status = F2BP_STATUS_MAX_STEPS;
+                goto done;
+            }
+            if (f2bp_events_full(opt, stats)) {
+                status = F2BP_STATUS_EVENT; /* the caller drains the hit buffer */
                 goto done;
             }
             if (0.1 * fabs(H) <= fabs(t) * DBL_EPSILON || !(H > 0.0)) {
@@ -699,6 +760,39 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             } else {
                 st->dense = 0;
             }
+            ev_hit = -1;
+            if (opt->nevents > 0) {
+                gbs_ev_ctx ec;
+                ec.n = n;
+                ec.f = f;
+                ec.p = p;
+                ec.T = T;
+                ec.TL = TL;
+                ec.ch = &ch;
+                ec.eint = st->dense ? st->eint : 0.0;
+                ec.D = D;
+                ec.kc = kc;
+                ec.seq = seq;
+                ec.H = H;
+                ec.f0 = f0;
+                ec.fnew = fnew;
+                ec.dy = T + (long)(kc - 1) * n;
+                ec.P = P;
+                ec.scal = ch.arg;
+                ec.y = y;
+                ec.ylo = ylo;
+                ec.ynew = ynew;
+                ec.t = t;
+                ec.tlo = tlo;
+                ec.rtol = rtol;
+                ec.atol = atol;
+                ec.atol_vec = atol_vec;
+                ec.S = st->ds;
+                ev_hit = f2bp_events_step(opt, n, t, y, t_new, ynew, &st->mem,
+                                          st->dense ? NULL : gbs_ev_prepare, gbs_ev_interp, &ec,
+                                          stats);
+                st->mem.index = -1;
+            }
             stats->naccept += 1;
             memcpy(yold, y, (size_t)n * sizeof(double));
             memcpy(yoldlo, ylo, (size_t)n * sizeof(double));
@@ -716,19 +810,27 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             H = Hn;
             reject = 0;
             nonfin = 0;
-            if (f2bp_below_floor(y, opt)) {
-                /* outputs inside this step, as long as the interpolant is above the floor */
-                if (st->dense) {
-                    for (; i < nout && t_eval[i] <= t; ++i) {
-                        double *row = yout + i * n;
-                        gbs_output(work, n, t_eval[i], row);
-                        if (f2bp_below_floor(row, opt)) {
-                            break;
-                        }
-                        stats->nout += 1;
-                    }
+            if (ev_hit >= 0) {
+                /* terminal event: the outputs up to it, then the state at the event */
+                const f2bp_event_hit *hh = opt->hits + ev_hit;
+                for (; i < nout && t_eval[i] <= hh->t; ++i) {
+                    gbs_output(work, n, t_eval[i], yout + i * n);
+                    stats->nout += 1;
                 }
-                status = F2BP_STATUS_COLLISION;
+                t = hh->t;
+                tlo = 0.0;
+                memcpy(y, opt->hit_y + ev_hit * n, (size_t)n * sizeof(double));
+                memset(ylo, 0, (size_t)n * sizeof(double));
+                st->t_old = t;
+                st->tolo = 0.0;
+                st->dense = 0;
+                st->mem.index = hh->index;
+                st->mem.t = t;
+                st->mem.side = hh->direction;
+                f(y, p, f0);
+                stats->nfev += 1;
+                status = f2bp_all_finite(y, n) && f2bp_all_finite(f0, n) ? F2BP_STATUS_EVENT
+                                                                         : F2BP_STATUS_NONFINITE;
                 goto done;
             }
         }

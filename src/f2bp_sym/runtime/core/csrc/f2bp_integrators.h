@@ -22,12 +22,36 @@
  *     any return); stats->t is the time reached (end of the last accepted step);
  *   - opt->max_steps bounds the cumulative stats->nsteps: a caller can run in step budgets
  *     (status F2BP_STATUS_MAX_STEPS) and call again with the remaining outputs to continue;
- *   - stop conditions, checked after every accepted step: the separation |y[sep_index..+2]|
- *     below min_sep (min_sep = 0 or sep_index < 0 disables), and non-finite values;
+ *   - non-finite values stop the run (F2BP_STATUS_NONFINITE) at the last finite state;
+ *   - events (opt->events, see below) are checked after every accepted step;
  *   - return value = stats->status (F2BP_STATUS_*).
+ *
+ * Events.  Kinds (g(t, y), state offsets from f2bp_contract.h):
+ *   F2BP_EVENT_SEPARATION       g = |Gamma| - value                   (n >= F2BP_NSTATE)
+ *   F2BP_EVENT_RADIAL_VELOCITY  g = Gamma . P = m |Gamma| d|Gamma|/dt  (n >= F2BP_NSTATE):
+ *                               rising at periapsis, falling at apoapsis
+ *   F2BP_EVENT_HALF_PLANE       g = normal . r, r = R1 Gamma (R1 = y[F2BP_R1_OFFSET..], row-major;
+ *                               n >= F2BP_NSTATE_ATTITUDE), counted only where inplane . r > 0
+ *   F2BP_EVENT_TIME             g = t - value
+ * A crossing in an accepted step [ta, tb] is a rise (g(ta) < 0 <= g(tb)) or a fall
+ * (g(ta) > 0 >= g(tb)); a root exactly at the start of a run is not one.  direction +1 keeps
+ * the rising crossings, -1 the falling ones, 0 both.
+ * The root is located on the method's interpolant (dop853: its 7th-order dense output; gbs:
+ * its dense output, built for the step when needed without changing the step; rk4 and
+ * splitting: re-stepping from the step's start state) to ~4 eps |t|.  Each hit is written to
+ * opt->hits[stats->nhits] with the state at its time in opt->hit_y[stats->nhits * dim ..]
+ * (dim = n; 30 for the splitting) and stats->nhits is incremented; before a step, when fewer
+ * than nevents slots are free, the run returns F2BP_STATUS_EVENT so that the caller drains
+ * the buffer (copies the hits, sets nhits = 0) and calls again (no hit is lost or repeated).
+ * A terminal hit stops the run at its time t_ev: the state becomes (t_ev, y(t_ev)) (dop853
+ * and gbs evaluate f there afresh), the outputs with t_eval <= t_ev are written, and the
+ * status is F2BP_STATUS_EVENT; a resumed run does not fire the same root again.  Events
+ * never change the steps taken (non-terminal ones only cost the root location).
  */
 #ifndef F2BP_INTEGRATORS_H
 #define F2BP_INTEGRATORS_H
+
+#include "f2bp_contract.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -35,13 +59,9 @@ extern "C" {
 
 typedef void (*f2bp_rhs_fn)(const double *z, const double *p, double *out);
 
-#define F2BP_STATUS_SUCCESS 0        /* all requested outputs written */
-#define F2BP_STATUS_COLLISION 1      /* separation dropped below min_sep */
-#define F2BP_STATUS_MAX_STEPS 2      /* stats->nsteps reached opt->max_steps */
-#define F2BP_STATUS_NONFINITE 3      /* NaN or Inf in the state or the right-hand side */
-#define F2BP_STATUS_STEP_TOO_SMALL 4 /* dop853: step size underflow (0.1 |h| <= eps |t|) */
-#define F2BP_STATUS_BAD_INPUT 5      /* inconsistent arguments (unsorted t_eval, h <= 0, ...) */
-
+/* status codes F2BP_STATUS_* (SUCCESS, MAX_STEPS, NONFINITE, STEP_TOO_SMALL, BAD_INPUT, EVENT;
+ * COLLISION is reserved and no longer returned), event kinds F2BP_EVENT_* and the state
+ * offsets F2BP_*_OFFSET: printed from f2bp_sym/contract.py */
 typedef struct f2bp_stats {
     long nfev;    /* right-hand side (splitting: potential) evaluations, cumulative */
     long nsteps;  /* attempted steps, cumulative */
@@ -77,8 +97,6 @@ typedef struct f2bp_options {
     double h;        /* rk4 / splitting: largest step; dop853, gbs: initial step (0 = automatic) */
     double hmax;     /* dop853, gbs: largest step (0 = no limit) */
     double t_end;    /* dop853, gbs: steps never go beyond t_end (the last output time of the run) */
-    double min_sep;  /* stop when |y[sep_index .. sep_index+2]| < min_sep (0 = off) */
-    long sep_index;  /* index of the separation vector in y (F2BP: 15), < 0 = off */
     long max_steps;  /* limit on the cumulative stats->nsteps (0 = no limit) */
     int order;       /* splitting: 2 (Strang) or 4 (Yoshida triple jump) */
     const double *atol_vec; /* dop853, gbs: per-component absolute tolerances (n), NULL = atol */

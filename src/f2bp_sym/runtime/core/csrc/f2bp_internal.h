@@ -16,6 +16,10 @@
 #include <stddef.h>
 #include <string.h>
 
+#if F2BP_GAMMA_SIZE != 3 || F2BP_P_SIZE != 3 || F2BP_R1_SIZE != 9
+#error "f2bp_contract.h: unexpected block sizes"
+#endif
+
 /* number of doubles that hold an object of `bytes` bytes at the head of a work buffer */
 #define F2BP_DOUBLES(bytes) ((long)(((bytes) + sizeof(double) - 1) / sizeof(double)))
 
@@ -48,15 +52,6 @@ static inline int f2bp_valid_atol(const double *atol_vec, long n)
         }
     }
     return 1;
-}
-
-/* 1 when the stop condition on the separation |y[sep_index..+2]| < min_sep holds */
-static inline int f2bp_below_floor(const double *y, const f2bp_options *opt)
-{
-    if (opt->sep_index < 0 || !(opt->min_sep > 0.0)) {
-        return 0;
-    }
-    return f2bp_norm3(y + opt->sep_index) < opt->min_sep;
 }
 
 /* checks shared by all steppers: t_eval sorted, finite, >= t_first */
@@ -163,6 +158,42 @@ double f2bp_hinit(f2bp_rhs_fn f, const double *p, long n, const double *y, const
                   double hmax, double rtol, double atol, const double *atol_vec, double *y1,
                   double *f1, long *nfev);
 
+/* ---- events (f2bp_common.c) ----
+ *
+ * After each accepted step [ta, tb] the event functions g are evaluated at both ends; an
+ * event is active in the step when g rises (g(ta) < 0 <= g(tb)) or falls (g(ta) > 0 >= g(tb))
+ * and the direction matches (a root exactly at ta, e.g. at the start, is not a crossing).  Its root is located on the method's interpolant y(t) by the Illinois
+ * variant of regula falsi with a bisection safeguard, to 4 eps |t|; the hit time is the end of
+ * the final bracket on the after-crossing side.  Time events are located exactly (t = value).
+ * The hits of the step are written to opt->hits[stats->nhits ..] (state to opt->hit_y) in
+ * time order; hits after the first terminal one are dropped. */
+
+/* after a terminal event at t, g of the event `index` counts as 0 there, whatever it evaluates
+ * to (so that resuming does not fire the same root again); side: the crossing's direction */
+typedef struct f2bp_ev_memory {
+    long index; /* -1: none */
+    double t;
+    int side;
+} f2bp_ev_memory;
+
+/* the state at time t of the current step, from the method's interpolant */
+typedef void (*f2bp_interp_fn)(void *ctx, double t, double *y, f2bp_stats *stats);
+/* called once before the first root location of a step (e.g. builds the dense output) */
+typedef void (*f2bp_prepare_fn)(void *ctx, f2bp_stats *stats);
+
+/* 1 when the events in opt are consistent with a state of dim entries (kinds, sizes, buffers) */
+int f2bp_events_valid(const f2bp_options *opt, long dim);
+
+/* 1 when the hit buffer cannot hold the hits of one more step (the caller returns
+ * F2BP_STATUS_EVENT so that the caller of the stepper drains it) */
+int f2bp_events_full(const f2bp_options *opt, const f2bp_stats *stats);
+
+/* Events of the accepted step [ta, tb] (states ya, yb, dim entries).  Returns the number of
+ * the hit (index into opt->hits) of the terminal event that stops the run, or -1. */
+long f2bp_events_step(const f2bp_options *opt, long dim, double ta, const double *ya, double tb,
+                      const double *yb, const f2bp_ev_memory *mem, f2bp_prepare_fn prepare,
+                      f2bp_interp_fn interp, void *ctx, f2bp_stats *stats);
+
 /* ---- fixed-step driver (RK4 and splitting, f2bp_common.c) ---- */
 
 /* The step grid of the current output interval, kept by the caller between calls so that a
@@ -177,14 +208,20 @@ typedef struct f2bp_fixed_grid {
 } f2bp_fixed_grid;
 
 typedef struct f2bp_fixed_method {
-    /* one step of size dt; F2BP_STATUS_SUCCESS, or a stop status with the state unchanged */
-    int (*step)(void *ctx, double dt, f2bp_stats *stats);
-    /* 1 when the stop condition on the separation holds for the current state */
-    int (*collided)(void *ctx, const f2bp_options *opt);
+    /* one step of size dt; F2BP_STATUS_SUCCESS, or a stop status with the state unchanged.
+     * With events (keep = 1) the method keeps the state at the start of the step, for
+     * re-stepping */
+    int (*step)(void *ctx, double dt, int keep, f2bp_stats *stats);
     /* the current state as an output row (dim entries) */
     void (*output)(void *ctx, double *row);
+    /* the row at (start of the last step) + s, by one step of size s from its start state */
+    void (*restep)(void *ctx, double s, double *row, f2bp_stats *stats);
+    /* make the state the one at (start of the last step) + s (terminal events) */
+    void (*land)(void *ctx, double s, f2bp_stats *stats);
     void *ctx;
     long dim;
+    double *ya, *yb;       /* scratch rows (dim each; used with events) */
+    f2bp_ev_memory *mem;   /* the method's event memory */
 } f2bp_fixed_method;
 
 int f2bp_fixed_grid_run(const f2bp_fixed_method *m, double *t, f2bp_fixed_grid *grid,

@@ -57,11 +57,16 @@ typedef struct spl_state {
     double Q1[9], Q2[9]; /* principal axes of I1, I2 in the body frames */
     double D1[3], D2[3]; /* principal moments */
     double m;         /* reduced mass */
-    double z[21];     /* scratch z */
+    double z[F2BP_NSTATE]; /* scratch z */
     double pot[19];   /* scratch potential output */
     double bak[X_N];  /* backup of x */
-    int bak_fvalid;
     f2bp_fixed_grid grid; /* step grid of the current output interval */
+    /* events: the state at the start of the last step, a backup of the current one, the
+     * memory of the last terminal event and two scratch output rows */
+    double evs_x[X_N], evs_fk[K_N], evb_x[X_N], evb_fk[K_N];
+    int evs_fvalid, evb_fvalid;
+    f2bp_ev_memory mem;
+    double ya[F2BP_NSTATE_ATTITUDE], yb[F2BP_NSTATE_ATTITUDE];
 } spl_state;
 
 long f2bp_splitting_work_size(void)
@@ -85,11 +90,11 @@ static void spl_to_z(const spl_state *w, double *z, double *R1)
         z[i] = R[i];
     }
     for (i = 0; i < 3; ++i) {
-        z[9 + i] = tmp[i] + gxp[i];
-        z[15 + i] = G[i];
-        z[18 + i] = P[i];
+        z[F2BP_PI1_OFFSET + i] = tmp[i] + gxp[i];
+        z[F2BP_GAMMA_OFFSET + i] = G[i];
+        z[F2BP_P_OFFSET + i] = P[i];
     }
-    f2bp_mtv3(R2, w->x + X_L2, z + 12);
+    f2bp_mtv3(R2, w->x + X_L2, z + F2BP_PI2_OFFSET);
 }
 
 int f2bp_splitting_init(double *work, const double *z0, const double *R1_0, const double *p,
@@ -103,29 +108,31 @@ int f2bp_splitting_init(double *work, const double *z0, const double *R1_0, cons
     for (i = 0; i < 9; ++i) {
         R1[i] = R1_0 ? R1_0[i] : ((i % 4 == 0) ? 1.0 : 0.0);
     }
-    f2bp_sym3_eigen(p + 3, w->D1, w->Q1);
-    f2bp_sym3_eigen(p + 12, w->D2, w->Q2);
+    f2bp_sym3_eigen(p + F2BP_PARAM_I1_OFFSET, w->D1, w->Q1);
+    f2bp_sym3_eigen(p + F2BP_PARAM_I2_OFFSET, w->D2, w->Q2);
     for (i = 0; i < 3; ++i) {
         if (!(w->D1[i] > 0.0) || !(w->D2[i] > 0.0)) {
             return F2BP_STATUS_BAD_INPUT;
         }
     }
-    if (!(p[1] > 0.0) || !(p[2] > 0.0)) {
+    if (!(p[F2BP_PARAM_M1_OFFSET] > 0.0) || !(p[F2BP_PARAM_M2_OFFSET] > 0.0)) {
         return F2BP_STATUS_BAD_INPUT;
     }
-    w->m = p[1] * p[2] / (p[1] + p[2]);
+    w->m = p[F2BP_PARAM_M1_OFFSET] * p[F2BP_PARAM_M2_OFFSET] /
+           (p[F2BP_PARAM_M1_OFFSET] + p[F2BP_PARAM_M2_OFFSET]);
     f2bp_mm3(R1, z0, R2); /* R2 = R1 R */
-    f2bp_mv3(R1, z0 + 15, w->x + X_R);
-    f2bp_mv3(R1, z0 + 18, w->x + X_PL);
-    f2bp_cross3(z0 + 15, z0 + 18, gxp);
+    f2bp_mv3(R1, z0 + F2BP_GAMMA_OFFSET, w->x + X_R);
+    f2bp_mv3(R1, z0 + F2BP_P_OFFSET, w->x + X_PL);
+    f2bp_cross3(z0 + F2BP_GAMMA_OFFSET, z0 + F2BP_P_OFFSET, gxp);
     for (i = 0; i < 3; ++i) {
-        lam[i] = z0[9 + i] - gxp[i];
+        lam[i] = z0[F2BP_PI1_OFFSET + i] - gxp[i];
     }
     f2bp_mv3(R1, lam, w->x + X_L1);
-    f2bp_mv3(R2, z0 + 12, w->x + X_L2);
+    f2bp_mv3(R2, z0 + F2BP_PI2_OFFSET, w->x + X_L2);
     f2bp_mm3(R1, w->Q1, w->x + X_B1);
     f2bp_mm3(R2, w->Q2, w->x + X_B2);
     w->fvalid = 0;
+    w->mem.index = -1;
     return (isfinite(w->t) && f2bp_all_finite(w->x, X_N) && f2bp_all_finite(w->Q1, 9) &&
             f2bp_all_finite(w->Q2, 9) && f2bp_all_finite(w->D1, 3) && f2bp_all_finite(w->D2, 3) &&
             isfinite(w->m))
@@ -137,7 +144,7 @@ void f2bp_splitting_current(const double *work, double *t, double *y30)
 {
     const spl_state *w = (const spl_state *)(const void *)work;
     *t = w->t;
-    spl_to_z(w, y30, y30 + 21);
+    spl_to_z(w, y30, y30 + F2BP_R1_OFFSET);
 }
 
 /* evaluate the potential at the current configuration and cache the kick rates */
@@ -155,7 +162,7 @@ static void spl_force(spl_state *w, f2bp_rhs_fn potential, const double *p, f2bp
     for (i = 0; i < 3; ++i) {
         w->fk[K_FP + i] = -tmp[i];
     }
-    f2bp_cross3(z + 15, pot + 1, gxd);
+    f2bp_cross3(z + F2BP_GAMMA_OFFSET, pot + 1, gxd);
     for (i = 0; i < 3; ++i) {
         tmp[i] = pot[13 + i] + gxd[i];
     }
@@ -241,11 +248,10 @@ typedef struct spl_ctx {
     int order;
 } spl_ctx;
 
-static int spl_step(void *vctx, double dt, f2bp_stats *stats)
+/* the composition of one step of size dt (no check) */
+static void spl_advance(const spl_ctx *c, double dt, f2bp_stats *stats)
 {
-    spl_ctx *c = (spl_ctx *)vctx;
     spl_state *w = c->w;
-    memcpy(w->bak, w->x, sizeof w->x);
     if (c->order == 2) {
         spl_s2(w, c->potential, c->p, dt, stats);
     } else {
@@ -255,24 +261,56 @@ static int spl_step(void *vctx, double dt, f2bp_stats *stats)
     }
     spl_reorth(w->x + X_B1);
     spl_reorth(w->x + X_B2);
+}
+
+static int spl_step(void *vctx, double dt, int keep, f2bp_stats *stats)
+{
+    spl_ctx *c = (spl_ctx *)vctx;
+    spl_state *w = c->w;
+    memcpy(w->bak, w->x, sizeof w->x);
+    if (keep) {
+        memcpy(w->evs_x, w->x, sizeof w->x);
+        memcpy(w->evs_fk, w->fk, sizeof w->fk);
+        w->evs_fvalid = w->fvalid;
+    }
+    spl_advance(c, dt, stats);
     if (!f2bp_all_finite(w->x, X_N) || !f2bp_all_finite(w->fk, K_N)) {
         /* restore the last finite state */
         memcpy(w->x, w->bak, sizeof w->x);
-        w->fvalid = 0.0;
+        w->fvalid = 0;
         return F2BP_STATUS_NONFINITE;
     }
     return F2BP_STATUS_SUCCESS;
 }
 
-static int spl_collided(void *vctx, const f2bp_options *opt)
-{
-    const spl_state *w = ((const spl_ctx *)vctx)->w;
-    return opt->min_sep > 0.0 && f2bp_norm3(w->x + X_R) < opt->min_sep;
-}
-
 static void spl_output(void *vctx, double *row)
 {
-    spl_to_z(((spl_ctx *)vctx)->w, row, row + 21);
+    spl_to_z(((spl_ctx *)vctx)->w, row, row + F2BP_R1_OFFSET);
+}
+
+/* the current state := the state at the start of the last step advanced by s */
+static void spl_land(void *vctx, double s, f2bp_stats *stats)
+{
+    spl_ctx *c = (spl_ctx *)vctx;
+    spl_state *w = c->w;
+    memcpy(w->x, w->evs_x, sizeof w->x);
+    memcpy(w->fk, w->evs_fk, sizeof w->fk);
+    w->fvalid = w->evs_fvalid;
+    spl_advance(c, s, stats);
+}
+
+static void spl_restep(void *vctx, double s, double *row, f2bp_stats *stats)
+{
+    spl_ctx *c = (spl_ctx *)vctx;
+    spl_state *w = c->w;
+    memcpy(w->evb_x, w->x, sizeof w->x);
+    memcpy(w->evb_fk, w->fk, sizeof w->fk);
+    w->evb_fvalid = w->fvalid;
+    spl_land(vctx, s, stats);
+    spl_output(vctx, row);
+    memcpy(w->x, w->evb_x, sizeof w->x);
+    memcpy(w->fk, w->evb_fk, sizeof w->fk);
+    w->fvalid = w->evb_fvalid;
 }
 
 int f2bp_splitting_run(double *work, f2bp_rhs_fn potential, const double *p,
@@ -291,15 +329,18 @@ int f2bp_splitting_run(double *work, f2bp_rhs_fn potential, const double *p,
     c.w0 = 1.0 - 2.0 * c.w1;
     c.order = opt->order;
     m.step = spl_step;
-    m.collided = spl_collided;
     m.output = spl_output;
+    m.restep = spl_restep;
+    m.land = spl_land;
     m.ctx = &c;
-    m.dim = 30;
+    m.dim = F2BP_NSTATE_ATTITUDE;
+    m.ya = c.w->ya;
+    m.yb = c.w->yb;
+    m.mem = &c.w->mem;
     if (nout < 0 || !(h > 0.0) || !isfinite(h) || (opt->order != 2 && opt->order != 4) ||
-        !f2bp_check_times(t_eval, nout, c.w->t)) {
+        !f2bp_check_times(t_eval, nout, c.w->t) ||
+        !f2bp_events_valid(opt, F2BP_NSTATE_ATTITUDE)) {
         status = F2BP_STATUS_BAD_INPUT;
-    } else if (spl_collided(&c, opt)) {
-        status = F2BP_STATUS_COLLISION;
     } else {
         status = f2bp_fixed_grid_run(&m, &c.w->t, &c.w->grid, t_eval, nout, yout, opt, stats);
     }
