@@ -492,20 +492,31 @@ class PyDop853:
 
 
 class PyRK4:
-    """NumPy port of the C RK4 (``f(y) -> ydot``)."""
+    """NumPy port of the C RK4 (``f(y) -> ydot``): the fixed-step grid driver of
+    f2bp_common.c (the step grid of an output interval survives the end of a call) with the
+    C's events, located by bisection-style Illinois on re-steps from the step's start state;
+    ``min_sep``/``sep_index``: the old stop after a step that ends below the floor."""
 
     def __init__(self, f, y0, t0: float, *, h: float, min_sep: float = 0.0,
-                 sep_index: int = -1) -> None:
+                 sep_index: int = -1, events=()) -> None:
         self.f = f
         self.y = np.array(y0, dtype=np.float64)
         self.dim = self.y.size
         self.t = float(t0)
         self.hstep = h
         self.min_sep, self.sep_index = min_sep or 0.0, sep_index
+        self.events = _check_events(events, self.dim)
+        self.hits: list[Hit] = []
+        self.mem = None
+        self.grid = None  # [ts, te, dt, k, q] of the output interval being stepped
         self.stats = StepStats(t=self.t)
 
     def current(self) -> tuple[float, np.ndarray]:
         return self.t, self.y.copy()
+
+    def take_events(self) -> list[Hit]:
+        hits, self.hits = self.hits, []
+        return hits
 
     def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
         st = self.stats
@@ -514,39 +525,68 @@ class PyRK4:
         st.status = status
         return status
 
-    def _advance(self, t_eval, yout, step_limit, st) -> int:
+    def _from(self, y: np.ndarray, dt: float) -> np.ndarray:
         f = self.f
+        k1 = f(y)
+        k2 = f(y + 0.5 * dt * k1)
+        k3 = f(y + 0.5 * dt * k2)
+        k4 = f(y + dt * k3)
+        self.stats.nfev += 4
+        return y + dt / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+
+    def _advance(self, t_eval, yout, step_limit, st) -> int:
         if not (self.hstep > 0 and math.isfinite(self.hstep)) or not _check_times(t_eval, self.t):
             return BAD_INPUT
         if _below(self.y, self.min_sep, self.sep_index):
             return COLLISION
+        n = t_eval.size
+        i = 0
         with np.errstate(all="ignore"):
-            for i, te in enumerate(t_eval):
-                te = float(te)
-                ts = self.t
-                if te > ts:
-                    ks = _n_substeps(te - ts, self.hstep)
-                    dt = (te - ts) / ks
-                    for q in range(1, ks + 1):
+            while i < n:
+                te = float(t_eval[i])
+                if self.grid is not None and self.grid[1] != te:
+                    self.grid = None  # not the interval being stepped: start afresh
+                if self.grid is None and te > self.t:
+                    k = _n_substeps(te - self.t, self.hstep)
+                    self.grid = [self.t, te, (te - self.t) / k, k, 0]
+                if self.grid is not None:
+                    ts, _, dt, k, q = self.grid
+                    while q < k:
                         if step_limit and st.nsteps >= step_limit:
                             return MAX_STEPS
-                        y = self.y
-                        k1 = f(y)
-                        k2 = f(y + 0.5 * dt * k1)
-                        k3 = f(y + 0.5 * dt * k2)
-                        k4 = f(y + dt * k3)
-                        yn = y + dt / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
-                        st.nfev += 4
+                        ta, ya = self.t, self.y
+                        yn = self._from(ya, dt)
                         st.nsteps += 1
                         st.naccept += 1
                         if not np.all(np.isfinite(yn)):
                             return NONFINITE
                         self.y = yn
-                        self.t = te if q == ks else ts + q * dt
+                        q += 1
+                        self.grid[4] = q
+                        self.t = te if q == k else ts + q * dt
                         if _below(self.y, self.min_sep, self.sep_index):
                             return COLLISION
+                        if self.events:
+                            found, pos = events_step(
+                                self.events, ta, ya, self.t, self.y, self.mem, None,
+                                lambda tt, ta=ta, ya=ya: self._from(ya, tt - ta))
+                            self.mem = None
+                            self.hits.extend(found)
+                            if pos >= 0:  # terminal: land on the event, outputs up to it
+                                hit = found[pos]
+                                self.y = self._from(ya, hit.t - ta)
+                                self.t = hit.t
+                                self.mem = (hit.index, hit.t, hit.direction)
+                                self.grid = None
+                                while i < n and t_eval[i] <= self.t:
+                                    yout[i] = self.y
+                                    st.nout += 1
+                                    i += 1
+                                return EVENT
+                    self.grid = None
                 yout[i] = self.y
                 st.nout += 1
+                i += 1
         return SUCCESS
 
 
