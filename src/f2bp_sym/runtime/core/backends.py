@@ -1,11 +1,11 @@
 """Backends: the generated NumPy and C code.
 
 * :class:`NumpyBackend` imports ``f2bp_sym._generated.f2bp_o{N}_numpy``.
-* :class:`CBackend` compiles ``f2bp_o{N}.c`` (found in the folder of the package
-  ``f2bp_sym._generated``, else with :mod:`importlib.resources`) together with the integrator
-  sources of ``csrc/`` (:func:`~f2bp_sym.runtime.core.steppers.integrator_sources`) and a small
-  glue source (the attitude-augmented right-hand side) into one shared library per order
-  (:mod:`.cbuild`, cached), loaded with ctypes.
+* :class:`CBackend` loads the shared library of an order built by ``pip install .``, or compiles
+  it at first use (:mod:`.cbuild`, cached), from ``f2bp_o{N}.c`` (in the folder of the package
+  ``f2bp_sym._generated``) with the integrator sources of ``csrc/``
+  (:func:`~f2bp_sym.runtime.core.cbuild.library_inputs`) and a small glue source (the
+  attitude-augmented right-hand side); loaded with ctypes.
 * :func:`get_backend` returns a cached backend; ``"c"`` falls back to ``"numpy"`` with a one-line
   warning when no C compiler is available (a failing compilation is raised, never hidden).
 
@@ -21,7 +21,6 @@ import ctypes
 import importlib
 import importlib.util
 import warnings
-from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -246,22 +245,6 @@ void f2bp_glue_o{N}_rhs_attitude(const double *y, const double *p, double *out)
     }}
 }}
 """
-
-
-def _generated_text(fname: str) -> str:
-    spec = importlib.util.find_spec(GENERATED_PACKAGE)
-    for folder in (spec.submodule_search_locations or ()) if spec is not None else ():
-        path = Path(folder) / fname
-        if path.is_file():
-            return path.read_text()
-    from importlib import resources  # noqa: PLC0415 - e.g. an installation in a zip file
-
-    res = resources.files(GENERATED_PACKAGE) / fname
-    if not res.is_file():
-        raise GeneratedCodeMissing(
-            f"generated C code {fname} not found in {GENERATED_PACKAGE}: run `make derive`"
-        )
-    return res.read_text()
 
 
 class CBackend:
