@@ -136,3 +136,37 @@ def test_rk4_events_and_budgets_match_the_port():
     assert statuses.count(STATUS["event"]) == 3 and STATUS["max_steps"] in statuses
     assert (c.stats.nfev, c.stats.nsteps) == (py.stats.nfev, py.stats.nsteps)
     assert np.abs(yc - yp).max() < 1e-12
+
+
+@pytest.mark.parametrize("order", [2, 4])
+def test_splitting_events_match_the_port(order):
+    """The Lie-group splitting with a terminal periapsis and a non-terminal half-plane event
+    (its rows carry R1): the same stops, evaluations, hits and rows as the port."""
+    c_be, n_be = BE
+    p, z0, *_ = kepler_case()
+    T = 2 * math.pi / math.sqrt(1.001)
+    events = [EventSpec("radial_velocity", 0.0, 1, terminal=True),
+              EventSpec("half_plane", 0.0, 0, False, (0.0, 1.0, 0.0), (-1.0, 0.0, 0.0))]
+    h = T / 300
+    c = steppers.Splitting(c_be.lib, c_be.potential_ptr, p.vector, z0, 0.0, h=h, order=order,
+                           events=events)
+    py = PS.PySplitting(n_be.potential_fn(p.vector), p.vector, z0, 0.0, h=h, order=order,
+                        events=events)
+    t = np.linspace(0.0, 2.2 * T, 12)
+    yc, yp = np.empty((t.size, c.dim)), np.empty((t.size, py.dim))
+    stops, kinds = 0, []
+    while True:
+        k = c.stats.nout
+        assert py.stats.nout == k
+        sc, sp = c.advance(t[k:], yc[k:]), py.advance(t[k:], yp[k:])
+        assert sc == sp
+        hc, hp = c.take_events(), py.take_events()
+        _same_hits(hc, hp, T)
+        kinds += [h.index for h in hc]
+        if sc != STATUS["event"]:
+            break
+        stops += 1
+    assert sc == STATUS["success"] and stops == 2
+    assert kinds.count(0) == 2 and kinds.count(1) == 2
+    assert c.stats.nfev == py.stats.nfev
+    assert np.abs(yc - yp).max() < 1e-12

@@ -630,15 +630,21 @@ def _reorth(B: np.ndarray) -> np.ndarray:
 
 
 class PySplitting:
-    """NumPy port of the C splitting (``potential(z) -> 19 values``); rows z (21) + R1 (9)."""
+    """NumPy port of the C splitting (``potential(z) -> 19 values``); rows z (21) + R1 (9).
+    The fixed-step grid driver and the events as :class:`PyRK4` (re-steps restart from the
+    inertial state saved at the step's start)."""
 
     dim = 30
 
     def __init__(self, potential, p, z0, t0: float, *, h: float, order: int = 2,
-                 R1_0=None, min_sep: float = 0.0) -> None:
+                 R1_0=None, min_sep: float = 0.0, events=()) -> None:
         p = np.asarray(p, dtype=np.float64)
         z0 = np.asarray(z0, dtype=np.float64)
         self.pot = potential
+        self.events = _check_events(events, self.dim)
+        self.hits: list[Hit] = []
+        self.mem = None
+        self.grid = None
         self.t = float(t0)
         self.hstep, self.order, self.min_sep = h, order, min_sep or 0.0
         self.D1, self.Q1 = sym3_eigen(p[3:12])
@@ -712,6 +718,39 @@ class PySplitting:
     def _state(self):
         return (self.B1, self.B2, self.L1, self.L2, self.r, self.pl, self.F)
 
+    def _set_state(self, state) -> None:
+        (self.B1, self.B2, self.L1, self.L2, self.r, self.pl, self.F) = state
+
+    def take_events(self) -> list[Hit]:
+        hits, self.hits = self.hits, []
+        return hits
+
+    def _row(self) -> np.ndarray:
+        z, R1 = self._z()
+        return np.concatenate([z, R1.ravel()])
+
+    def _compose(self, dt: float) -> None:
+        """One step of size dt: Strang or Yoshida's triple jump, then the re-orthogonalisation."""
+        if self.order == 2:
+            self._s2(dt)
+        else:
+            w1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+            w0 = 1.0 - 2.0 * w1
+            self._s2(w1 * dt)
+            self._s2(w0 * dt)
+            self._s2(w1 * dt)
+        self.B1 = _reorth(self.B1)
+        self.B2 = _reorth(self.B2)
+
+    def _restep(self, start, s: float) -> np.ndarray:
+        """The row at the step's start state advanced by s (the current state kept)."""
+        keep = self._state()
+        self._set_state(start)
+        self._compose(s)
+        row = self._row()
+        self._set_state(keep)
+        return row
+
     def advance(self, t_eval, yout: np.ndarray, step_limit: int = 0) -> int:
         st = self.stats
         status = self._advance(np.asarray(t_eval, dtype=np.float64), yout, step_limit, st)
@@ -726,39 +765,57 @@ class PySplitting:
             return BAD_INPUT
         if self.min_sep > 0 and np.linalg.norm(self.r) < self.min_sep:
             return COLLISION
-        w1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
-        w0 = 1.0 - 2.0 * w1
+        n = t_eval.size
+        i = 0
         with np.errstate(all="ignore"):
-            for i, te in enumerate(t_eval):
-                te = float(te)
-                ts = self.t
-                if te > ts:
-                    ks = _n_substeps(te - ts, h)
-                    dt = (te - ts) / ks
-                    for q in range(1, ks + 1):
+            while i < n:
+                te = float(t_eval[i])
+                if self.grid is not None and self.grid[1] != te:
+                    self.grid = None
+                if self.grid is None and te > self.t:
+                    k = _n_substeps(te - self.t, h)
+                    self.grid = [self.t, te, (te - self.t) / k, k, 0]
+                if self.grid is not None:
+                    ts, _, dt, k, q = self.grid
+                    while q < k:
                         if step_limit and st.nsteps >= step_limit:
                             return MAX_STEPS
+                        ta = self.t
+                        ya = self._row() if self.events else None
                         backup = self._state()
-                        if self.order == 2:
-                            self._s2(dt)
-                        else:
-                            self._s2(w1 * dt)
-                            self._s2(w0 * dt)
-                            self._s2(w1 * dt)
-                        self.B1 = _reorth(self.B1)
-                        self.B2 = _reorth(self.B2)
+                        self._compose(dt)
                         st.nsteps += 1
                         st.naccept += 1
                         vals = [self.B1, self.B2, self.L1, self.L2, self.r, self.pl, *self.F]
                         if not all(np.all(np.isfinite(v)) for v in vals):
-                            (self.B1, self.B2, self.L1, self.L2, self.r, self.pl, _) = backup
+                            self._set_state(backup)
                             self.F = None
                             return NONFINITE
-                        self.t = te if q == ks else ts + q * dt
+                        q += 1
+                        self.grid[4] = q
+                        self.t = te if q == k else ts + q * dt
                         if self.min_sep > 0 and np.linalg.norm(self.r) < self.min_sep:
                             return COLLISION
-                z, R1 = self._z()
-                yout[i, :21] = z
-                yout[i, 21:] = R1.ravel()
+                        if self.events:
+                            found, pos = events_step(
+                                self.events, ta, ya, self.t, self._row(), self.mem, None,
+                                lambda tt, ta=ta, b=backup: self._restep(b, tt - ta))
+                            self.mem = None
+                            self.hits.extend(found)
+                            if pos >= 0:  # terminal: land on the event, outputs up to it
+                                hit = found[pos]
+                                self._set_state(backup)
+                                self._compose(hit.t - ta)
+                                self.t = hit.t
+                                self.mem = (hit.index, hit.t, hit.direction)
+                                self.grid = None
+                                while i < n and t_eval[i] <= self.t:
+                                    yout[i] = self._row()
+                                    st.nout += 1
+                                    i += 1
+                                return EVENT
+                    self.grid = None
+                yout[i] = self._row()
                 st.nout += 1
+                i += 1
         return SUCCESS
