@@ -29,6 +29,7 @@ TEST_C = r"""
 void f2bp_test_osc(const double *y, const double *p, double *out);
 void f2bp_test_kepler(const double *y, const double *p, double *out);
 void f2bp_test_kepler21(const double *y, const double *p, double *out);
+void f2bp_test_kepler42(const double *y, const double *p, double *out);
 void f2bp_test_blowup(const double *y, const double *p, double *out);
 void f2bp_test_mac_potential(const double *z, const double *p, double *out);
 void f2bp_test_mac_rhs(const double *z, const double *p, double *out);
@@ -64,6 +65,19 @@ void f2bp_test_kepler21(const double *y, const double *p, double *out)
     for (i = 0; i < 3; ++i) {
         out[15 + i] = y[18 + i];
         out[18 + i] = -p[0] * G[i] / r3;
+    }
+}
+
+/* 42 entries: y[0..20] as f2bp_test_kepler21; y[21..41] a copy of the same system whose first
+ * 14 entries are 7 fast oscillators (frequency p[1]) instead of constants */
+void f2bp_test_kepler42(const double *y, const double *p, double *out)
+{
+    int m;
+    f2bp_test_kepler21(y, p, out);
+    f2bp_test_kepler21(y + 21, p, out + 21);
+    for (m = 0; m < 7; ++m) {
+        out[21 + 2 * m] = p[1] * y[22 + 2 * m];
+        out[22 + 2 * m] = -p[1] * y[21 + 2 * m];
     }
 }
 
@@ -449,6 +463,41 @@ def test_dop853_collision_keeps_partial_output(lib):
     tt = (eta + np.sin(eta)) / (2 * math.sqrt(2))
     xx = 0.5 * (1 + np.cos(eta))
     np.testing.assert_allclose(y[:, 15], np.interp(t[:n], tt, xx), atol=1e-6)
+
+
+@pytest.mark.parametrize("method,tol", [("dop853", 1e-10), ("dop853", 1e-14), ("gbs", 1e-12)])
+def test_error_mask_restricts_the_error_norm(lib, method, tol):
+    """A 42-dim state, z plus a copy with fast oscillators: with the error norm on the first
+    21 components the steps (and the first 21 outputs) are those of the 21-dim run, bit for
+    bit; without the mask the fast copy forces many more steps."""
+    t = np.linspace(0.0, 3.0, 31)
+    y21 = kepler21(kepler_y0(1.0, 0.4, 1.0))
+    osc = np.zeros(21)
+    osc[:14] = np.tile([1.0, 0.0], 7)
+    y42 = np.concatenate([y21, y21 + osc])
+    p = [1.0, 30.0]
+    cls = S.Dop853 if method == "dop853" else S.Gbs
+
+    def go(y0, ptr, mask=None):
+        st = cls(lib, fp(lib, ptr), p, y0, 0.0, rtol=tol, atol=tol, t_end=t[-1],
+                 error_mask=mask)
+        status, y = run(st, t)
+        assert status == cabi.SUCCESS
+        return y, st.stats
+
+    ya, sa = go(y21, "f2bp_test_kepler21")
+    mask = np.zeros(42, dtype=bool)
+    mask[:21] = True
+    yb, sb = go(y42, "f2bp_test_kepler42", mask)
+    np.testing.assert_array_equal(yb[:, :21], ya)
+    assert (sb.nsteps, sb.naccept, sb.nreject, sb.nfev) == (sa.nsteps, sa.naccept, sa.nreject,
+                                                            sa.nfev)
+    _, sc = go(y42, "f2bp_test_kepler42")
+    assert sc.nsteps > 2 * sa.nsteps
+    # a mask selecting nothing is rejected
+    with pytest.raises(ValueError, match="error_mask"):
+        cls(lib, fp(lib, "f2bp_test_kepler42"), p, y42, 0.0, rtol=tol, atol=tol,
+            error_mask=np.zeros(42, dtype=bool))
 
 
 def test_dop853_singularity_stops(lib):

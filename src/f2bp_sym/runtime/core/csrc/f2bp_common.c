@@ -7,12 +7,15 @@
 #include "f2bp_internal.h"
 
 double f2bp_hinit(f2bp_rhs_fn f, const double *p, long n, const double *y, const double *f0,
-                  double hmax, double rtol, double atol, const double *atol_vec, double *y1,
-                  double *f1, long *nfev)
+                  double hmax, double rtol, double atol, const double *atol_vec,
+                  const unsigned char *mask, double *y1, double *f1, long *nfev)
 {
     double dnf = 0.0, dny = 0.0, der2 = 0.0, der12, h, h1, sk;
     long i;
     for (i = 0; i < n; ++i) {
+        if (mask != NULL && !mask[i]) {
+            continue;
+        }
         sk = (atol_vec ? atol_vec[i] : atol) + rtol * fabs(y[i]);
         dnf += (f0[i] / sk) * (f0[i] / sk);
         dny += (y[i] / sk) * (y[i] / sk);
@@ -29,6 +32,9 @@ double f2bp_hinit(f2bp_rhs_fn f, const double *p, long n, const double *y, const
     f(y1, p, f1);
     *nfev += 1;
     for (i = 0; i < n; ++i) {
+        if (mask != NULL && !mask[i]) {
+            continue;
+        }
         sk = (atol_vec ? atol_vec[i] : atol) + rtol * fabs(y[i]);
         der2 += ((f1[i] - f0[i]) / sk) * ((f1[i] - f0[i]) / sk);
     }

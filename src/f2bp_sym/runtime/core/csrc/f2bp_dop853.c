@@ -344,6 +344,8 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     int nonfin = st->nonfin;
     const double hmax = opt->hmax > 0.0 ? opt->hmax : HUGE_VAL, t_end = opt->t_end;
     const double rtol = opt->rtol, atol = opt->atol, *atol_vec = opt->atol_vec;
+    const unsigned char *mask = opt->error_mask;
+    const long nmask = f2bp_mask_count(mask, n);
     const double facc1 = 1.0 / DOP_FAC1, facc2 = 1.0 / DOP_FAC2, expo1 = 1.0 / 8.0;
     const int prec = st->prec;
     const int comp = prec == F2BP_DOP853_COMPENSATED ||
@@ -358,7 +360,7 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
-    if (!f2bp_valid_atol(atol_vec, n)) {
+    if (!f2bp_valid_atol(atol_vec, n) || nmask <= 0) {
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
@@ -372,7 +374,8 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         if (opt->h > 0.0) {
             h = fmin(opt->h, hmax);
         } else {
-            h = f2bp_hinit(f, p, n, y, k, hmax, rtol, atol, atol_vec, y1, k + n, &stats->nfev);
+            h = f2bp_hinit(f, p, n, y, k, hmax, rtol, atol, atol_vec, mask, y1, k + n,
+                           &stats->nfev);
         }
         st->started = 1;
         reject = 0;
@@ -442,6 +445,9 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     ynew[j] = y[j] + h * kb;
                 }
                 sk = (atol_vec ? atol_vec[j] : atol) + rtol * fmax(fabs(y[j]), fabs(ynew[j]));
+                if (mask != NULL && !mask[j]) {
+                    continue; /* not in the error norm */
+                }
                 e3 = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
                 err2 += (e3 / sk) * (e3 / sk);
                 err += (e5 / sk) * (e5 / sk);
@@ -450,7 +456,7 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             if (deno <= 0.0) {
                 deno = 1.0;
             }
-            err = fabs(h) * err * sqrt(1.0 / ((double)n * deno));
+            err = fabs(h) * err * sqrt(1.0 / ((double)nmask * deno));
             if (!isfinite(err)) {
                 /* NaN/Inf inside the step: reject and retry with a much smaller step */
                 nonfin = 1;

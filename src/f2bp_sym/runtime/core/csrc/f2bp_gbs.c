@@ -283,7 +283,8 @@ static void gbs_inv4(double M[4][4], double Mi[4][4])
 /* dense output coefficients of the accepted step (column kc, increment dy, step H):
  * P(theta) = sum_{s<=S} B_s u^s + u^(S+1) (C_0 + C_1 u + C_2 u^2 + C_3 u^3), u = theta - 1/2,
  * stored in P[0..3] = B (zero above S), P[4..7] = C; returns S */
-static int gbs_dense(long n, const double *D, int kc, const int *seq, double H,
+static int gbs_dense(long n, const unsigned char *mask, const double *D, int kc,
+                     const int *seq, double H,
                      const double *f0, const double *fnew, const double *dy, double *P,
                      const double *scal, double *errint)
 {
@@ -378,10 +379,12 @@ static int gbs_dense(long n, const double *D, int kc, const int *seq, double H,
                 const double d = (b + pow(u, q) * cc) - (bl + pow(u, S) * cl);
                 dmax = fmax(dmax, fabs(d));
             }
-            esum += (dmax / scal[i]) * (dmax / scal[i]);
+            if (mask == NULL || mask[i]) {
+                esum += (dmax / scal[i]) * (dmax / scal[i]);
+            }
         }
     }
-    *errint = sqrt(esum / (double)n);
+    *errint = sqrt(esum / (double)f2bp_mask_count(mask, n));
     return S;
 }
 
@@ -441,6 +444,7 @@ typedef struct gbs_ev_ctx {
     const double *y, *ylo, *ynew;
     double t, tlo, rtol, atol;
     const double *atol_vec;
+    const unsigned char *mask;
     int S;
     double eint; /* error estimate of the dense output P */
 } gbs_ev_ctx;
@@ -454,7 +458,7 @@ static void gbs_ev_prepare(void *vctx, f2bp_stats *stats)
         c->scal[i] = (c->atol_vec ? c->atol_vec[i] : c->atol) +
                      fmax(c->rtol, GBS_DEPS) * fmax(fabs(c->y[i]), fabs(c->ynew[i]));
     }
-    c->S = gbs_dense(c->n, c->D, c->kc, c->seq, c->H, c->f0, c->fnew, c->dy, c->P, c->scal,
+    c->S = gbs_dense(c->n, c->mask, c->D, c->kc, c->seq, c->H, c->f0, c->fnew, c->dy, c->P, c->scal,
                      &c->eint);
 }
 
@@ -499,6 +503,8 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     int reject = st->reject, nonfin = st->nonfin;
     const double hmax = opt->hmax > 0.0 ? opt->hmax : HUGE_VAL, t_end = opt->t_end;
     const double rtol = opt->rtol, atol = opt->atol, *atol_vec = opt->atol_vec;
+    const unsigned char *mask = opt->error_mask;
+    const long nmask = f2bp_mask_count(mask, n);
     int status = F2BP_STATUS_SUCCESS, j;
     long ev_hit;
     long i, c;
@@ -522,7 +528,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
-    if (!f2bp_valid_atol(atol_vec, n)) {
+    if (!f2bp_valid_atol(atol_vec, n) || nmask <= 0) {
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
@@ -536,7 +542,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
         if (opt->h > 0.0) {
             H = fmin(opt->h, hmax);
         } else {
-            H = f2bp_hinit(f, p, n, y, f0, hmax, rtol, atol, atol_vec, ch.arg, fnew,
+            H = f2bp_hinit(f, p, n, y, f0, hmax, rtol, atol, atol_vec, mask, ch.arg, fnew,
                           &stats->nfev);
         }
         k = (int)(-log10(rtol) * 0.6 + 1.5);
@@ -597,13 +603,15 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 }
                 for (c = 0; c < n; ++c) {
                     const double tj = T[(j - 1) * n + c];
-                    const double d = (tj - T[(j - 2) * n + c]) +
-                                     (TL[(j - 1) * n + c] - TL[(j - 2) * n + c]);
-                    const double sk = (atol_vec ? atol_vec[c] : atol) +
-                                      rtol * fmax(fabs(y[c]), fabs(y[c] + tj));
+                    double d, sk;
+                    if (mask != NULL && !mask[c]) {
+                        continue; /* not in the error norm */
+                    }
+                    d = (tj - T[(j - 2) * n + c]) + (TL[(j - 1) * n + c] - TL[(j - 2) * n + c]);
+                    sk = (atol_vec ? atol_vec[c] : atol) + rtol * fmax(fabs(y[c]), fabs(y[c] + tj));
                     err += (d / sk) * (d / sk);
                 }
-                err = sqrt(err / (double)n);
+                err = sqrt(err / (double)nmask);
                 if (!isfinite(err)) {
                     kc = -1;
                     break;
@@ -742,7 +750,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     scal[c] = (atol_vec ? atol_vec[c] : atol) +
                               fmax(rtol, GBS_DEPS) * fmax(fabs(y[c]), fabs(ynew[c]));
                 }
-                st->ds = gbs_dense(n, D, kc, seq, H, f0, fnew,
+                st->ds = gbs_dense(n, mask, D, kc, seq, H, f0, fnew,
                                                 T + (long)(kc - 1) * n, P, scal, &eint);
                 st->eint = eint;
                 st->hint = H;
@@ -787,6 +795,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 ec.rtol = rtol;
                 ec.atol = atol;
                 ec.atol_vec = atol_vec;
+                ec.mask = mask;
                 ec.S = st->ds;
                 ev_hit = f2bp_events_step(opt, n, t, y, t_new, ynew, &st->mem,
                                           st->dense ? NULL : gbs_ev_prepare, gbs_ev_interp, &ec,

@@ -96,7 +96,7 @@ typedef struct f2bp_options {
     double atol;     /* dop853, gbs: absolute tolerance */
     double h;        /* rk4 / splitting: largest step; dop853, gbs: initial step (0 = automatic) */
     double hmax;     /* dop853, gbs: largest step (0 = no limit) */
-    double t_end;    /* dop853, gbs: steps never go beyond t_end (the last output time of the run) */
+    double t_end;    /* dop853, gbs: steps never go beyond t_end (the last output time) */
     long max_steps;  /* limit on the cumulative stats->nsteps (0 = no limit) */
     int order;       /* splitting: 2 (Strang) or 4 (Yoshida triple jump) */
     const double *atol_vec; /* dop853, gbs: per-component absolute tolerances (n), NULL = atol */
@@ -145,8 +145,12 @@ int f2bp_dop853_set_precision(double *work, int mode);
  * atol_vec, h = initial step or 0, hmax, t_end as for DOP853), y and t carried with their
  * rounding errors (TwoSum), dense output of degree <= 7 from midpoint derivatives (no extra
  * evaluations; built only for steps that contain an output time; when its error estimate is
- * above the tolerance such a step is shortened or ends on the output time).  Work: f2bp_gbs_work_size(n) doubles holding the whole integrator state between
- * calls (results do not depend on where calls end). */
+ * above the tolerance such a step is shortened or ends on the output time).  Work:
+ * f2bp_gbs_work_size(n) doubles holding the whole integrator state between calls (results do
+ * not depend on where calls end).  opt->error_mask (dop853 and gbs): the error norms (steps,
+ * start-up step, gbs's dense-output estimate) run over the flagged components only, so a
+ * longer state (e.g. with variational equations) can be integrated with error control on
+ * its physical blocks; NULL = all components. */
 #define F2BP_GBS_KMAX 10
 long f2bp_gbs_work_size(long n);
 int f2bp_gbs_init(double *work, long n, double t0, const double *y0);

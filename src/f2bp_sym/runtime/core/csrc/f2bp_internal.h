@@ -153,17 +153,31 @@ static inline void f2bp_cross3(const double *a, const double *b, double *w)
 
 /* Initial step size of an explicit method of order 8 from (y, f0 = f(y)), as hinit in
  * Hairer's dop853 (one extra evaluation f(y + h f0) into f1, y1 is scratch); also used by
- * GBS.  The norm runs over all n components. */
+ * GBS.  The norms run over the components with mask[i] != 0 (mask NULL: all n). */
 double f2bp_hinit(f2bp_rhs_fn f, const double *p, long n, const double *y, const double *f0,
-                  double hmax, double rtol, double atol, const double *atol_vec, double *y1,
-                  double *f1, long *nfev);
+                  double hmax, double rtol, double atol, const double *atol_vec,
+                  const unsigned char *mask, double *y1, double *f1, long *nfev);
+
+/* number of components in the error norm (mask NULL: n); 0 is rejected by the steppers */
+static inline long f2bp_mask_count(const unsigned char *mask, long n)
+{
+    long i, c = 0;
+    if (mask == NULL) {
+        return n;
+    }
+    for (i = 0; i < n; ++i) {
+        c += mask[i] != 0;
+    }
+    return c;
+}
 
 /* ---- events (f2bp_common.c) ----
  *
  * After each accepted step [ta, tb] the event functions g are evaluated at both ends; an
  * event is active in the step when g rises (g(ta) < 0 <= g(tb)) or falls (g(ta) > 0 >= g(tb))
- * and the direction matches (a root exactly at ta, e.g. at the start, is not a crossing).  Its root is located on the method's interpolant y(t) by the Illinois
- * variant of regula falsi with a bisection safeguard, to 4 eps |t|; the hit time is the end of
+ * and the direction matches (a root exactly at ta, e.g. at the start, is not a crossing).
+ * Its root is located on the method's interpolant y(t) by the Illinois variant of regula
+ * falsi with a bisection safeguard, to 4 eps |t|; the hit time is the end of
  * the final bracket on the after-crossing side.  Time events are located exactly (t = value).
  * The hits of the step are written to opt->hits[stats->nhits ..] (state to opt->hit_y) in
  * time order; hits after the first terminal one are dropped. */
