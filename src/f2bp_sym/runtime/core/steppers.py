@@ -197,6 +197,7 @@ class _Stepper:
         self._stats.t = math.nan
         self._opt = cabi.Options()
         self._opt.t_end = math.inf
+        events = tuple(events)
         self._events = _event_array(events)
         self._terminal = [bool(getattr(ev, "terminal", False)) for ev in events]
         self._hits: list[EventHit] = []
