@@ -16,7 +16,7 @@ import pytest
 from f2bp_sym.runtime.app import cli
 from f2bp_sym.runtime.app.output import load_run, run_record, save_run, write_npz_atomic
 from f2bp_sym.runtime.app.scenario import G_SI, load_scenario, loads_scenario
-from f2bp_sym.runtime.core import integrate as integrate_module
+from f2bp_sym.runtime.core import integrator as integrate_module
 from f2bp_sym.runtime.core.params import Params
 from f2bp_sym.runtime.core.solution import Solution
 
@@ -266,6 +266,24 @@ def test_save_and_load_run(tmp_path):
                                2 * math.pi / (2.26 * 3600))
 
 
+def test_save_run_keeps_the_events(tmp_path):
+    """Recorded events (objects with t, z, kind) are written and read back; a run without
+    events has no event keys."""
+    from types import SimpleNamespace
+
+    scen = loads_scenario(SMALL, source="small.toml")
+    sol = kepler_fake()(scen.z0, Params(**scen.params_kwargs()), scen.t_eval)
+    assert not any(k.startswith("event_") for k in load_run(save_run(tmp_path / "a.npz", sol)))
+    ev = (SimpleNamespace(t=1.5, z=sol.z[3], kind="radial_velocity", name="apo"),
+          SimpleNamespace(t=7.25, z=sol.z[9], kind="time"))
+    sol.events = ev
+    run = load_run(save_run(tmp_path / "b.npz", sol, scenario=scen))
+    np.testing.assert_array_equal(run["event_t"], [1.5, 7.25])
+    np.testing.assert_array_equal(run["event_z"], np.stack([sol.z[3], sol.z[9]]))
+    assert run["event_kind"].tolist() == ["radial_velocity", "time"]
+    assert run["event_name"].tolist() == ["apo", ""]
+
+
 def test_save_run_only_serialises(tmp_path, monkeypatch):
     """save_run and run_record compute nothing: with the generated functions disabled, a
     Solution whose series are already cached is written, and its record holds the very
@@ -499,11 +517,16 @@ def test_end_to_end_didymos_stays_circular(tmp_path, capsys):
 @needs_simulate
 def test_ctrl_c_saves_partial_trajectory(tmp_path):
     """SIGINT during a long run: exit 130, the partial trajectory is written and reported.
-    (C backend, compiled by the earlier tests: the signal lands in the stepping loop, not in
-    an import or a compilation.)"""
+    (C backend, compiled here first: the signal lands in the stepping loop, not in an import
+    or a compilation.)"""
     import signal
     import time
 
+    from f2bp_sym import simulate
+
+    warm = load_scenario("didymos", {"time.duration": 0.01})
+    z0, p, t, kw = warm.build()
+    assert simulate(z0, p, t, **kw).success  # the C library is in the cache now
     out = tmp_path / "run.npz"
     code = ("import sys; from f2bp_sym.runtime.app.cli import main; "
             f"sys.exit(main(['simulate', 'didymos', '-o', {str(out)!r}, '--duration', "

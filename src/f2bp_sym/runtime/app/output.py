@@ -25,7 +25,9 @@ Contents (arrays; text as 0-d unicode arrays, dicts as JSON text)
   body-1 axes, Omega2 = I2^-1 Pi2 in body-2 axes);
 * if R1 was integrated: ``R1`` (n, 3, 3) and the barycentric inertial positions
   ``r1_inertial``, ``r2_inertial`` (n, 3): ``r1 = -m2/(m1+m2) R1 Gamma``,
-  ``r2 = m1/(m1+m2) R1 Gamma``.
+  ``r2 = m1/(m1+m2) R1 Gamma``;
+* if events were recorded (``Solution.events``, k of them): ``event_t`` (k,), ``event_z``
+  (k, 21), ``event_kind`` and ``event_name`` (k,: text).
 """
 
 from __future__ import annotations
@@ -123,6 +125,13 @@ def run_record(sol: Solution, scenario: Scenario | None = None, params: Any = No
         if sol.R1 is not None:
             r1, r2 = sol.inertial_positions
             rec.update(R1=sol.R1, r1_inertial=r1, r2_inertial=r2)
+    if sol.events:
+        ev = sol.events
+        rec.update(event_t=np.array([float(e.t) for e in ev]),
+                   event_z=np.array([np.asarray(e.z, float) for e in ev]).reshape(
+                       len(ev), contract.NSTATE),
+                   event_kind=np.array([str(e.kind) for e in ev]),
+                   event_name=np.array([str(getattr(e, "name", "")) for e in ev]))
     rec["diagnostics"] = dict(sol.diagnostics)
     return rec
 
