@@ -23,9 +23,8 @@ import f2bp_sym
 from f2bp_sym import METHODS, F2BPInputError, Params, simulate
 from f2bp_sym.runtime.core import backends as B
 from f2bp_sym.runtime.core import cabi, cbuild, steppers
-from f2bp_sym.runtime.core.integrate import Solution
 from f2bp_sym.runtime.core.params import integral_indices, nparams
-from f2bp_sym.runtime.core.solution import inertial_attitudes, inertial_positions
+from f2bp_sym.runtime.core.solution import Solution, inertial_attitudes, inertial_positions
 
 HAS_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 
@@ -776,7 +775,8 @@ def test_import_is_lazy():
     the compiler machinery come on first use, and the public names all resolve."""
     code = (
         "import sys, f2bp_sym; "
-        "heavy = [m for m in ('f2bp_sym.runtime.core.integrate', 'f2bp_sym.runtime.core.backends', "
+        "heavy = [m for m in ('f2bp_sym.runtime.core.integrator', "
+        "'f2bp_sym.runtime.core.backends', "
         "'f2bp_sym.runtime.core.cbuild', 'f2bp_sym.runtime.bodies.shapes', "
         "'f2bp_sym.runtime.bodies.mesh', "
         "'f2bp_sym.runtime.app.scenario', 'sympy', 'jinja2', 'matplotlib') if m in sys.modules]; "

@@ -12,7 +12,7 @@ import pytest
 from oracles import newton_euler as ne
 
 from f2bp_sym.runtime.core import backends
-from f2bp_sym.runtime.core.integrate import simulate
+from f2bp_sym.runtime.core.integrator import simulate
 from f2bp_sym.runtime.core.params import Params
 from f2bp_sym.runtime.core.solution import Solution
 

@@ -62,7 +62,7 @@ _LAZY = {
     "Event": "f2bp_sym.runtime.core.events",
     "EventRecord": "f2bp_sym.runtime.core.events",
     "Integrator": "f2bp_sym.runtime.core.integrator",
-    "simulate": "f2bp_sym.runtime.core.integrate",  # until steppers.py lands
+    "simulate": "f2bp_sym.runtime.core.integrator",
     "Solution": "f2bp_sym.runtime.core.solution",
     "InertiaIntegrals": "f2bp_sym.runtime.bodies.shapes",
     "inertia_integrals": "f2bp_sym.runtime.bodies.shapes",

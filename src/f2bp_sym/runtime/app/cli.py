@@ -351,7 +351,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if out.is_dir():
         raise F2BPInputError(f"--output {str(out)!r} is a folder; give a file name (run.npz)")
     try:
-        from ..core.integrate import simulate  # noqa: PLC0415
+        from ..core.integrator import simulate  # noqa: PLC0415
     except ImportError as exc:
         _err(f"the simulation core is not available ({exc})")
         return EXIT_FAIL
