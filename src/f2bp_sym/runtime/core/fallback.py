@@ -82,6 +82,15 @@ def _scipy() -> tuple[Any, Callable[..., float]]:
     return DOP853, brentq
 
 
+def _proposed_step(solver: Any) -> float:
+    """The step SciPy would try next (``h_abs`` of its Runge-Kutta solvers; the last step's
+    size, public ``step_size``, if that attribute is ever renamed)."""
+    h = getattr(solver, "h_abs", None)
+    if h is None:
+        h = solver.step_size or 0.0
+    return float(h)
+
+
 class _EventFunction:
     """g(t, y) of one event (module docstring of :mod:`.events`), with its filters; the
     event is any object with the fields of :class:`~.steppers.EventSpec` (e.g. an
@@ -258,7 +267,7 @@ class ScipyDop853:
         if s is not None and s.t_bound == self.t_end:
             return s
         if s is not None:  # t_end changed: continue with the step size SciPy proposes
-            self._h_next = float(s.h_abs)
+            self._h_next = _proposed_step(s)
         h = self._h_next or self._h0
         hmax = self._hmax if self._hmax > 0 else math.inf
         first = min(h, hmax, self.t_end - self._t) if h > 0 else None
@@ -277,7 +286,7 @@ class ScipyDop853:
         t_prev = self._t
         s.step()
         # each attempt evaluates the 11 stages after the first and f(y_new): n_stages calls
-        attempts = (st.nfev - n0) // self._DOP853.n_stages
+        attempts = (st.nfev - n0) // getattr(self._DOP853, "n_stages", 12)
         st.nsteps += attempts
         if s.status == "failed":
             st.nreject += attempts
@@ -347,7 +356,7 @@ class ScipyDop853:
         """Terminal event: the state becomes (t_ev, y(t_ev)); at the restart the fired event is
         on the after-crossing side of its root whatever g evaluates to there (g = 0 for a
         rising, -DBL_MIN for a falling crossing), so the root does not fire again."""
-        h_next = float(self._solver.h_abs)  # the step SciPy proposes after the last one
+        h_next = _proposed_step(self._solver)
         self._start(hit.t, hit.y.copy())
         self._h_next = h_next
         self._g[hit.index] = 0.0 if hit.direction > 0 else -sys.float_info.min
