@@ -568,9 +568,9 @@ def test_rk4_c_matches_numpy_port_and_collision(lib):
     y0 = kepler21([1.0, 0, 0, 0, 0, 0])
     st = S.Rk4(lib, ptr, [1.0], y0, 0.0, h=1e-3, events=[floor_event(0.05)])
     sc, yc = run(st, t)
-    py = PS.PyRK4(f, y0, 0.0, h=1e-3, min_sep=0.05, sep_index=15)
+    py = PS.PyRK4(f, y0, 0.0, h=1e-3, events=[floor_event(0.05)])
     sp, yp = run(py, t, dim=21)
-    assert sc == cabi.EVENT and sp == cabi.COLLISION
+    assert sc == sp == cabi.EVENT
     assert st.stats.nout == py.stats.nout and st.stats.nsteps == py.stats.nsteps
     assert np.abs(yc - yp).max() < 1e-12
     assert np.all(np.linalg.norm(yc[:, 15:18], axis=1) >= 0.05)
