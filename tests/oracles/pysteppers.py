@@ -41,7 +41,6 @@ __all__ = [
 ]
 
 SUCCESS = STATUS_CODES["success"]
-COLLISION = STATUS_CODES["collision"]
 MAX_STEPS = STATUS_CODES["max_steps"]
 NONFINITE = STATUS_CODES["nonfinite"]
 STEP_TOO_SMALL = STATUS_CODES["step_too_small"]
@@ -161,13 +160,6 @@ _DD[3, _DENSE_COLS] = [
 DOP853_A, DOP853_B, DOP853_BHH, DOP853_ER, DOP853_DD = _A, _B, _BHH, _ER, _DD
 _SAFE, _FAC1, _FAC2 = 0.9, 0.333, 6.0
 _EPS = np.finfo(float).eps
-
-
-def _below(y: np.ndarray, min_sep: float, sep_index: int) -> bool:
-    if sep_index < 0 or not min_sep > 0.0:
-        return False
-    return math.sqrt(float(y[sep_index] ** 2 + y[sep_index + 1] ** 2 + y[sep_index + 2] ** 2)) \
-        < min_sep
 
 
 def _n_substeps(dt: float, h: float) -> int:
@@ -295,8 +287,7 @@ class PyDop853:
     ``precision="plain"``, its default for rtol >= 1e-13), with the C's events."""
 
     def __init__(self, f, y0, t0: float, *, rtol: float, atol: float, t_end: float,
-                 h0: float = 0.0, hmax: float = 0.0, min_sep: float = 0.0,
-                 sep_index: int = -1, events=()) -> None:
+                 h0: float = 0.0, hmax: float = 0.0, events=()) -> None:
         self.f = f
         self.y = np.array(y0, dtype=np.float64)
         self.dim = self.y.size
@@ -312,7 +303,6 @@ class PyDop853:
         self.t_end = t_end
         self.rtol = rtol
         self.atol = np.array(atol, dtype=np.float64) if np.ndim(atol) > 0 else float(atol)
-        self.min_sep, self.sep_index = min_sep or 0.0, sep_index
         self.k = np.zeros((16, self.dim))
         self.rc = np.zeros((8, self.dim))
         self.started = self.reject = self.dense = self.nonfin = False
@@ -365,8 +355,6 @@ class PyDop853:
             st.nfev += 1
             if not (np.all(np.isfinite(self.y)) and np.all(np.isfinite(k[0]))):
                 return NONFINITE
-            if _below(self.y, self.min_sep, self.sep_index):
-                return COLLISION
             self.h = min(self.h0, self.hmax) if self.h0 > 0 else self._hinit()
             self.started = True
         i = 0
@@ -465,17 +453,6 @@ class PyDop853:
                             st.nfev += 1
                             ok = np.all(np.isfinite(self.y)) and np.all(np.isfinite(k[0]))
                             return EVENT if ok else NONFINITE
-                        if _below(self.y, self.min_sep, self.sep_index):
-                            if self.dense:
-                                while i < t_eval.size and t_eval[i] <= self.t:
-                                    row = (self.y.copy() if t_eval[i] == self.t
-                                           else self._dense(float(t_eval[i])))
-                                    if _below(row, self.min_sep, self.sep_index):
-                                        break
-                                    yout[i] = row
-                                    st.nout += 1
-                                    i += 1
-                            return COLLISION
                     else:
                         self.h = h / min(1.0 / _FAC1, fac11 / _SAFE)
                         self.reject = True
@@ -494,17 +471,14 @@ class PyDop853:
 class PyRK4:
     """NumPy port of the C RK4 (``f(y) -> ydot``): the fixed-step grid driver of
     f2bp_common.c (the step grid of an output interval survives the end of a call) with the
-    C's events, located by bisection-style Illinois on re-steps from the step's start state;
-    ``min_sep``/``sep_index``: the old stop after a step that ends below the floor."""
+    C's events, located by bisection-style Illinois on re-steps from the step's start state."""
 
-    def __init__(self, f, y0, t0: float, *, h: float, min_sep: float = 0.0,
-                 sep_index: int = -1, events=()) -> None:
+    def __init__(self, f, y0, t0: float, *, h: float, events=()) -> None:
         self.f = f
         self.y = np.array(y0, dtype=np.float64)
         self.dim = self.y.size
         self.t = float(t0)
         self.hstep = h
-        self.min_sep, self.sep_index = min_sep or 0.0, sep_index
         self.events = _check_events(events, self.dim)
         self.hits: list[Hit] = []
         self.mem = None
@@ -537,8 +511,6 @@ class PyRK4:
     def _advance(self, t_eval, yout, step_limit, st) -> int:
         if not (self.hstep > 0 and math.isfinite(self.hstep)) or not _check_times(t_eval, self.t):
             return BAD_INPUT
-        if _below(self.y, self.min_sep, self.sep_index):
-            return COLLISION
         n = t_eval.size
         i = 0
         with np.errstate(all="ignore"):
@@ -564,8 +536,6 @@ class PyRK4:
                         q += 1
                         self.grid[4] = q
                         self.t = te if q == k else ts + q * dt
-                        if _below(self.y, self.min_sep, self.sep_index):
-                            return COLLISION
                         if self.events:
                             found, pos = events_step(
                                 self.events, ta, ya, self.t, self.y, self.mem, None,
@@ -637,7 +607,7 @@ class PySplitting:
     dim = 30
 
     def __init__(self, potential, p, z0, t0: float, *, h: float, order: int = 2,
-                 R1_0=None, min_sep: float = 0.0, events=()) -> None:
+                 R1_0=None, events=()) -> None:
         p = np.asarray(p, dtype=np.float64)
         z0 = np.asarray(z0, dtype=np.float64)
         self.pot = potential
@@ -646,7 +616,7 @@ class PySplitting:
         self.mem = None
         self.grid = None
         self.t = float(t0)
-        self.hstep, self.order, self.min_sep = h, order, min_sep or 0.0
+        self.hstep, self.order = h, order
         self.D1, self.Q1 = sym3_eigen(p[3:12])
         self.D2, self.Q2 = sym3_eigen(p[12:21])
         if not (np.all(self.D1 > 0) and np.all(self.D2 > 0) and p[1] > 0 and p[2] > 0):
@@ -763,8 +733,6 @@ class PySplitting:
         if (not (h > 0 and math.isfinite(h)) or self.order not in (2, 4)
                 or not _check_times(t_eval, self.t)):
             return BAD_INPUT
-        if self.min_sep > 0 and np.linalg.norm(self.r) < self.min_sep:
-            return COLLISION
         n = t_eval.size
         i = 0
         with np.errstate(all="ignore"):
@@ -794,8 +762,6 @@ class PySplitting:
                         q += 1
                         self.grid[4] = q
                         self.t = te if q == k else ts + q * dt
-                        if self.min_sep > 0 and np.linalg.norm(self.r) < self.min_sep:
-                            return COLLISION
                         if self.events:
                             found, pos = events_step(
                                 self.events, ta, ya, self.t, self._row(), self.mem, None,
