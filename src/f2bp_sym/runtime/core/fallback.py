@@ -268,6 +268,7 @@ class ScipyDop853:
             return s
         if s is not None:  # t_end changed: continue with the step size SciPy proposes
             self._h_next = _proposed_step(s)
+            self._last_step = False  # the old solver (and its last step's dense output) goes
         h = self._h_next or self._h0
         hmax = self._hmax if self._hmax > 0 else math.inf
         first = min(h, hmax, self.t_end - self._t) if h > 0 else None
