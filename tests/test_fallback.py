@@ -445,3 +445,25 @@ def test_integrator_on_the_fallback():
     assert np.abs(sol.z[:, contract.GAMMA] - r_all).max() < 1e-10
     peri = anomaly_times(pos, vel, mu, [0.0], 2.4 * T)
     np.testing.assert_allclose([e.t for e in integ.events], peri, rtol=0, atol=2e-11 * T)
+
+
+def test_outputs_inside_the_last_step_after_a_return():
+    """With t_end beyond the outputs, a call ends after the step that covers its last output;
+    the next call's first outputs inside that step come from its dense output: the same rows
+    as one call over all outputs (bitwise), and earlier times are bad input."""
+    p, z0, *_ = kepler_case()
+    t = np.linspace(0.0, 2.0, 401)  # outputs 0.005 apart, steps ~0.1
+
+    def make():
+        return ScipyDop853(numpy_rhs(p), z0, 0.0, rtol=1e-10, atol=1e-10, t_end=5.0)
+
+    one = make()
+    _, y_one = run(one, t)
+    split = make()
+    y = np.empty((t.size, split.dim))
+    assert split.advance(t[:100], y[:100]) == STATUS["success"]
+    t_now = split.current()[0]
+    assert t[100] < t_now  # the last step went past the next output
+    assert split.advance(t[100:], y[100:]) == STATUS["success"]
+    np.testing.assert_array_equal(y, y_one)
+    assert split.advance([t[0]], np.empty((1, split.dim))) == STATUS["bad_input"]
