@@ -306,3 +306,17 @@ def test_runtime_install_needs_neither_sympy_nor_a_compiler(wheel, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "NumPy backend" not in r.stderr
     assert not list((tmp_path / "c").glob("*.so"))  # nothing compiled
+
+
+@pytest.mark.slow
+def test_wheel_builds_without_compiler(tmp_path):
+    """No C compiler at install time: the build succeeds with a warning and no libraries."""
+    env = dict(os.environ, CC=str(tmp_path / "no-such-cc"))
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-v", "-w",
+                        str(tmp_path), str(ROOT)], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "C libraries not built at install time" in r.stdout + r.stderr
+    (whl,) = tmp_path.glob("f2bp_sym-*.whl")
+    names = zipfile.ZipFile(whl).namelist()
+    assert not [n for n in names if "/_lib/" in n]
+    assert "f2bp_sym/_generated/f2bp_o2.c" in names  # compiled at first use from these
