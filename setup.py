@@ -86,7 +86,12 @@ class BuildPyWithLibraries(build_py):
         glue = _transitional_glue(build / CORE / "backends.py")
         libraries = {}
         for order in configured_orders():
-            src, hdr = cbuild.library_inputs(order, build / GENERATED, build / CORE / "csrc")
+            try:
+                src, hdr = cbuild.library_inputs(order, build / GENERATED, build / CORE / "csrc")
+            except FileNotFoundError as exc:
+                _warn(f"order {order} is configured but has no generated C code ({exc}): "
+                      f"run `make derive`")
+                continue
             if glue is not None:
                 src.append((f"f2bp_glue_o{order}.c", glue.format(N=order)))
             libraries[f"f2bp_o{order}"] = (src, hdr)
