@@ -467,3 +467,184 @@ def test_outputs_inside_the_last_step_after_a_return():
     assert split.advance(t[100:], y[100:]) == STATUS["success"]
     np.testing.assert_array_equal(y, y_one)
     assert split.advance([t[0]], np.empty((1, split.dim))) == STATUS["bad_input"]
+
+
+# ---- roots exactly at the start of a run, at a step end, at a restart -------------------------
+#
+# The crossing rule of the C loop (f2bp_events_step): rising when g(ta) < 0 <= g(tb), falling
+# when g(ta) > 0 >= g(tb); a root exactly at ta (the start of a run) is not a crossing, one
+# exactly at tb is found in that step; after a terminal event the fired event's g counts as 0
+# at the restart point.  The starts below make g exactly 0 in floating point: Gamma = (1.25, 0,
+# 0) with P along y (Gamma . P = 0), or Gamma = (0.75, -1, 0) (|Gamma| = 1.25 exactly).
+
+
+def sphere_case(pos, vel):
+    """The two spheres of :func:`kepler_case` started at (pos, vel) in the z = 0 plane (R1 = 1,
+    so Gamma is the inertial separation); returns (p, z0, mu)."""
+    G, m1, m2 = 1.0, 1.0, 1e-3
+    p = Params(G=G, m1=m1, m2=m2, I1=(0.4 * m1 * 0.01,) * 3, I2=(0.4 * m2 * 0.01,) * 3)
+    mu = G * (m1 + m2)
+    pos, vel = np.asarray(pos, dtype=float), np.asarray(vel, dtype=float)
+    P = p.m * vel
+    z0 = np.zeros(contract.NSTATE)
+    z0[contract.R] = np.eye(3).ravel()
+    z0[contract.PI1] = np.cross(pos, P)
+    z0[contract.GAMMA] = pos
+    z0[contract.P] = P
+    return p, z0, mu
+
+
+def apsis_start(kind: str):
+    """(p, z0, mu, T): started at apoapsis (speed 0.75 of circular) or periapsis (1.125 of
+    circular) at r = 1.25, where g = Gamma . P is exactly 0; T from vis-viva."""
+    r = 1.25
+    f = 0.75 if kind == "apoapsis" else 1.125
+    p, z0, mu = sphere_case((r, 0.0, 0.0), (0.0, f * math.sqrt(1.001 / r), 0.0))
+    assert z0[contract.GAMMA] @ z0[contract.P] == 0.0
+    a = 1.0 / (2.0 / r - f * f / r)
+    return p, z0, mu, 2 * math.pi * math.sqrt(a**3 / mu)
+
+
+def inward_start():
+    """(p, z0, mu, pos, vel): |Gamma| = 1.25 exactly, moving inwards (Gamma . P < 0)."""
+    pos, vel = (0.75, -1.0, 0.0), (0.52, 0.64, 0.0)
+    p, z0, mu = sphere_case(pos, vel)
+    assert separation(z0) == 1.25 and z0[contract.GAMMA] @ z0[contract.P] < 0
+    return p, z0, mu, np.array(pos), np.array(vel)
+
+
+def separation(y) -> float:
+    """|Gamma| summed as the C's f2bp_norm3."""
+    g = y[contract.GAMMA]
+    return math.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
+
+
+def radius_crossing_times(pos, vel, mu, r, t_max):
+    """Kepler: the times in (0, t_max] where |Gamma| = r rising (E = arccos((1 - r/a)/e)) and
+    falling (E = -arccos(...)), as two sorted arrays."""
+    a, e, n, _, _, M0 = analytic.kepler_elements(pos, vel, mu)
+    E = math.acos((1.0 - r / a) / e)
+    M = E - e * math.sin(E)
+    out = []
+    for Mk in (M, -M):
+        dt = ((Mk - M0) % (2 * math.pi)) / n
+        if dt < 1e-9 / n or dt > (2 * math.pi - 1e-9) / n:
+            dt = 2 * math.pi / n  # M0 itself: the start, not a crossing
+        out.append(np.arange(dt, t_max, 2 * math.pi / n))
+    return out[0], out[1]
+
+
+def hits_by_event(hits, n):
+    """{index: ([times], {directions})} of a list of hits."""
+    return {k: ([h.t for h in hits if h.index == k], {h.direction for h in hits if h.index == k})
+            for k in range(n)}
+
+
+def test_no_crossing_for_a_root_exactly_at_the_start():
+    """Started at apoapsis (Gamma . P = 0 exactly), the apoapsis events (direction -1 and 0)
+    do not fire at t = 0 but one period later, and twice in 2.2 T (under the old sign-class
+    rule g = 0 counted as >= 0 and the first step's fall fired at t = 0); started at periapsis
+    the periapsis events (+1 and 0) first fire at T; a time event at t = 0 never fires.  Event
+    times against Kepler (apsides at multiples of T/2)."""
+    Ev = f2bp_sym.Event
+    for kind in ("apoapsis", "periapsis"):
+        p, z0, _, T = apsis_start(kind)
+        d = -1 if kind == "apoapsis" else 1
+        events = [Ev.radial_velocity(direction=d), Ev.radial_velocity(direction=0),
+                  Ev.time(0.0)]
+        st = ScipyDop853(numpy_rhs(p), z0, 0.0, rtol=1e-12, atol=1e-12, t_end=2.2 * T,
+                         events=events)
+        assert run(st, np.array([2.2 * T]))[0] == STATUS["success"]
+        got = hits_by_event(st.take_events(), 3)
+        np.testing.assert_allclose(got[0][0], [T, 2 * T], rtol=0, atol=1e-9 * T)
+        assert got[0][1] == {d}
+        np.testing.assert_allclose(got[1][0], np.arange(1, 5) * T / 2, rtol=0, atol=1e-9 * T)
+        assert got[1][1] == {-1, 1}
+        assert got[2][0] == []
+
+
+def test_separation_root_at_the_start_and_terminal_resume():
+    """|Gamma(0)| = 1.25 exactly, moving inwards: a terminal separation event at 1.25 (both
+    directions) does not stop at t = 0; it stops at each later crossing (Kepler's times,
+    alternating rise/fall), and each resumed run goes on without firing the same root again."""
+    p, z0, mu, pos, vel = inward_start()
+    a, *_ = analytic.kepler_elements(pos, vel, mu)
+    T = 2 * math.pi * math.sqrt(a**3 / mu)
+    t_end = 2.3 * T
+    st = ScipyDop853(numpy_rhs(p), z0, 0.0, rtol=1e-12, atol=1e-12, t_end=t_end,
+                     events=[f2bp_sym.Event.separation(1.25, terminal=True)])
+    t = np.array([t_end])
+    hits = []
+    for _ in range(10):
+        status = st.advance(t, np.empty((1, st.dim)))
+        hits += st.take_events()
+        if status != STATUS["event"]:
+            break
+        assert st.current()[0] == hits[-1].t
+    assert status == STATUS["success"]
+    up, down = radius_crossing_times(pos, vel, mu, 1.25, t_end)
+    assert len(hits) == up.size + down.size == 4
+    np.testing.assert_allclose([h.t for h in hits if h.direction == 1], up, rtol=0,
+                               atol=1e-9 * T)
+    np.testing.assert_allclose([h.t for h in hits if h.direction == -1], down, rtol=0,
+                               atol=1e-9 * T)
+    assert [h.direction for h in hits] == [1, -1, 1, -1]
+
+
+def test_falling_root_exactly_at_the_end_of_the_run():
+    """A separation event whose value is |Gamma(t_end)| of the same run without events (the
+    events do not change the steps, so g(t_end) is exactly 0): the falling crossing ends
+    exactly at the last step's end and is found there (direction -1 and 0, not +1), with the
+    time event at t_end; the old rule (falling = from >= 0 to < 0) missed it."""
+    p, z0, _, _ = apsis_start("apoapsis")
+    t_end = 1.0
+
+    def make(events=()):
+        return ScipyDop853(numpy_rhs(p), z0, 0.0, rtol=1e-11, atol=1e-11, t_end=t_end,
+                           events=events)
+
+    plain = make()
+    assert run(plain, np.array([t_end]))[0] == STATUS["success"]
+    _, y_end = plain.current()
+    v = separation(y_end)
+    Ev = f2bp_sym.Event
+    st = make([Ev.separation(v, direction=-1), Ev.separation(v), Ev.separation(v, direction=1),
+               Ev.time(t_end)])
+    assert run(st, np.array([t_end]))[0] == STATUS["success"]
+    np.testing.assert_array_equal(st.current()[1], y_end)
+    hits = st.take_events()
+    assert sorted((h.index, h.direction) for h in hits) == [(0, -1), (1, -1), (3, 1)]
+    assert all(abs(h.t - t_end) <= 8 * np.finfo(float).eps * t_end for h in hits)
+
+
+@pytest.mark.skipif(not _have_c(), reason="no C backend to compare with")
+def test_roots_exactly_at_the_start_and_at_the_end_c_and_fallback_agree():
+    """The public Integrator on the C and on the fallback (backend="numpy") records the same
+    events: started at apoapsis with apoapsis/periapsis/time(0)/time(t1) events, propagated
+    to t1 (a time event exactly at the end of the call), then to t_end where a separation
+    event at |Gamma(t_end)| of each backend's own event-free run falls exactly at the end (the
+    old rule found none of the falls at the end of a run)."""
+    p, z0, _, T = apsis_start("apoapsis")
+    t1, t_end = 0.7 * T, 1.3 * T
+    Ev = f2bp_sym.Event
+    got = {}
+    for backend in ("c", "numpy"):
+        plain = f2bp_sym.Integrator(z0, p, rtol=1e-12, atol=1e-12, backend=backend)
+        assert plain.propagate_until(t1) == plain.propagate_until(t_end) == "success"
+        v = separation(plain.z)
+        integ = f2bp_sym.Integrator(
+            z0, p, rtol=1e-12, atol=1e-12, backend=backend,
+            events=[Ev.apoapsis(), Ev.periapsis(), Ev.time(0.0), Ev.time(t1),
+                    Ev.separation(v, direction=-1)])
+        assert integ.propagate_until(t1) == "success"
+        assert integ.propagate_until(t_end) == "success"
+        np.testing.assert_array_equal(integ.z, plain.z)
+        got[backend] = integ.events
+    c, n = got["c"], got["numpy"]
+    # |Gamma| falls through v once per period: at t_end - T too
+    assert [(e.index, e.direction) for e in c] == [(e.index, e.direction) for e in n] == [
+        (4, -1), (1, 1), (3, 1), (0, -1), (4, -1)]
+    np.testing.assert_allclose([e.t for e in c], [t_end - T, 0.5 * T, t1, T, t_end], rtol=0,
+                               atol=1e-9 * T)
+    np.testing.assert_allclose([e.t for e in n], [e.t for e in c], rtol=0, atol=1e-9 * T)
+    assert c[2].t == n[2].t == t1

@@ -16,7 +16,6 @@ DOP853 tables are public (``DOP853_A`` ...) so that tests can compare them with 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +34,7 @@ __all__ = [
     "PyRK4",
     "PySplitting",
     "StepStats",
+    "crossing",
     "event_g",
     "events_step",
     "sym3_eigen",
@@ -194,21 +194,31 @@ def event_g(ev, t: float, y: np.ndarray) -> float:
         g, pp = y[GAMMA], y[P_BLOCK]
         return float(g[0] * pp[0] + g[1] * pp[1] + g[2] * pp[2])
     if ev.kind == "half_plane":
-        r = y[R1].reshape(3, 3) @ y[GAMMA]
-        return float(np.dot(ev.normal, r))
+        return _dot3(ev.normal, _r_inertial(y))
     return t - ev.value
+
+
+def _r_inertial(y: np.ndarray) -> list[float]:
+    """r = R1 Gamma, summed left to right as ``f2bp_mv3``."""
+    a, g = y[R1], y[GAMMA]
+    return [float(a[3 * i] * g[0] + a[3 * i + 1] * g[1] + a[3 * i + 2] * g[2]) for i in range(3)]
+
+
+def _dot3(u, v) -> float:
+    return float(u[0] * v[0] + u[1] * v[1] + u[2] * v[2])
 
 
 def _event_counts(ev, y: np.ndarray) -> bool:
     if ev.kind != "half_plane":
         return True
-    return float(np.dot(ev.inplane, y[R1].reshape(3, 3) @ y[GAMMA])) > 0.0
+    return _dot3(ev.inplane, _r_inertial(y)) > 0.0
 
 
-def _event_root(ev, a: float, fa: float, b: float, fb: float, interp) -> float:
-    """Illinois regula falsi on g(t, y(t)) in [a, b], bisection when the bracket does not halve
-    in two iterations; the end of the final bracket on the side of b (after the crossing)."""
-    sb = fb >= 0.0
+def _event_root(ev, d: int, a: float, fa: float, b: float, fb: float, interp) -> float:
+    """Illinois regula falsi on g(t, y(t)) in [a, b] (g(a) = fa before the crossing, g(b) = fb
+    after it; ``d`` = +1 rising: fa < 0 <= fb, -1 falling: fa > 0 >= fb), bisection when the
+    bracket does not halve in two iterations; the end of the final bracket on the
+    after-crossing side (g >= 0 rising, g <= 0 falling), as ``ev_root`` in f2bp_common.c."""
     side = slow = 0
     width = b - a
     if ev.kind == "time":
@@ -224,7 +234,7 @@ def _event_root(ev, a: float, fa: float, b: float, fb: float, interp) -> float:
             if not (a < c < b):
                 c = a + 0.5 * (b - a)
         fc = event_g(ev, c, interp(c))
-        if (fc >= 0.0) == sb:
+        if (fc >= 0.0) if d > 0 else (fc <= 0.0):  # after the crossing
             b, fb = c, fc
             if side == 1:
                 fa *= 0.5
@@ -242,26 +252,37 @@ def _event_root(ev, a: float, fa: float, b: float, fb: float, interp) -> float:
     return b
 
 
+def crossing(ga: float, gb: float) -> int:
+    """The crossing of g over a step from g(ta) = ga to g(tb) = gb, as ``f2bp_events_step``:
+    +1 rising (ga < 0 <= gb), -1 falling (ga > 0 >= gb), 0 none (a root exactly at ta, e.g.
+    at the start of a run, is not a crossing)."""
+    if ga < 0.0 and gb >= 0.0:
+        return 1
+    if ga > 0.0 and gb <= 0.0:
+        return -1
+    return 0
+
+
 def events_step(events, ta: float, ya: np.ndarray, tb: float, yb: np.ndarray, mem, prepare,
                 interp) -> tuple[list[Hit], int]:
     """The hits of the accepted step [ta, tb] in time order, cut after the first terminal one,
     and the position of that one (-1: none).  ``mem`` = (index, t, side) of the event that
-    stopped the run at ta, or None; ``prepare()`` is called before the first root search."""
+    stopped the run at t, or None: when t == ta that event's g counts as 0 at ta, whatever it
+    evaluates to (the root just fired is not found again); ``prepare()`` is called before the
+    first root search."""
     hits: list[Hit] = []
     prepared = False
     for e, ev in enumerate(events):
         ga, gb = event_g(ev, ta, ya), event_g(ev, tb, yb)
-        sa, sb = ga >= 0.0, gb >= 0.0
-        d = 1 if sb else -1
         if mem is not None and mem[0] == e and mem[1] == ta:
-            sa = mem[2] > 0
-            ga = 0.0 if sa else -sys.float_info.min
-        if sa == sb or (ev.direction != 0 and ev.direction != d):
+            ga = 0.0  # the root just fired by a terminal event: neither side
+        d = crossing(ga, gb)
+        if d == 0 or (ev.direction != 0 and ev.direction != d):
             continue
         if not prepared and prepare is not None:
             prepare()
         prepared = True
-        t_ev = _event_root(ev, ta, ga, tb, gb, interp)
+        t_ev = _event_root(ev, d, ta, ga, tb, gb, interp)
         y = interp(t_ev)
         if not _event_counts(ev, y):
             continue

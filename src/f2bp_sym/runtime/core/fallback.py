@@ -16,12 +16,16 @@ around them (``csrc/f2bp_integrators.h``):
   the same steps, so the results do not depend on where the calls end;
 * ``nonfinite`` when NaN/Inf appear (SciPy rejects such steps and shrinks h until its
   step-size floor; then the status is ``nonfinite`` rather than ``step_too_small``);
-* events (:mod:`.events`): after every accepted step each event function g is evaluated at the
-  step end; a change of its sign class (rising: g from < 0 to >= 0, falling: from >= 0 to < 0,
-  filtered by the event's ``direction``) is located on the dense output with Brent's method
-  (:func:`scipy.optimize.brentq`, to 4 eps |t|); a terminal event stops the run at the event
-  time with the state set to the interpolant there (status ``event``); the event that stopped a
-  run does not fire again on the same root when the run is resumed.
+* events (:mod:`.events`): after every accepted step [ta, tb] each event function g is
+  evaluated at the step end; a crossing, classified as in the C loop (``f2bp_events_step``,
+  ``csrc/f2bp_common.c``): rising when g(ta) < 0 <= g(tb), falling when g(ta) > 0 >= g(tb),
+  filtered by the event's ``direction`` (so a root exactly at ta, e.g. at the start of a run,
+  is not a crossing, and one exactly at tb is found in that step), is located on the dense
+  output with Brent's method (:func:`scipy.optimize.brentq`, to 4 eps |t|; time events at
+  exactly their time); a terminal event stops the run at the event time with the state set to
+  the interpolant there (status ``event``); when the run is resumed the g of the event that
+  stopped it counts as 0 at the restart point, whatever it evaluates to there, so the same
+  root does not fire again.
 
 Same method as the C dop853, not the same numbers: SciPy's initial step and step-size
 controller differ in details (C: Hairer's ``hinit`` and the factor bounds 0.333 .. 6 of
@@ -38,7 +42,6 @@ built, and its absence raises :class:`FallbackUnavailable`, naming both ways out
 from __future__ import annotations
 
 import math
-import sys
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -91,10 +94,15 @@ def _proposed_step(solver: Any) -> float:
     return float(h)
 
 
+def _dot3(u: Any, v: Any) -> float:
+    """u . v summed left to right (as the C loop, so that g is the C's g for the same y)."""
+    return float(u[0] * v[0] + u[1] * v[1] + u[2] * v[2])
+
+
 class _EventFunction:
-    """g(t, y) of one event (module docstring of :mod:`.events`), with its filters; the
-    event is any object with the fields of :class:`~.steppers.EventSpec` (e.g. an
-    :class:`~.events.Event`)."""
+    """g(t, y) of one event (module docstring of :mod:`.events`; the sums in the order of
+    ``ev_g`` in ``csrc/f2bp_common.c``), with its filters; the event is any object with the
+    fields of :class:`~.steppers.EventSpec` (e.g. an :class:`~.events.Event`)."""
 
     def __init__(self, spec: EventSpec, dim: int, index: int) -> None:
         kind = spec.kind
@@ -128,29 +136,36 @@ class _EventFunction:
         kind = self.kind
         if kind == "separation":
             g = y[contract.GAMMA]
-            return math.sqrt(float(g @ g)) - self.value
+            return math.sqrt(float(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])) - self.value
         if kind == "radial_velocity":
-            return float(y[contract.GAMMA] @ y[contract.P])
+            g, pp = y[contract.GAMMA], y[contract.P]
+            return float(g[0] * pp[0] + g[1] * pp[1] + g[2] * pp[2])
         if kind == "half_plane":
-            return float(self.normal @ self._r(y))
+            return _dot3(self.normal, self._r(y))
         return t - self.value
 
-    def _r(self, y: np.ndarray) -> np.ndarray:
+    def _r(self, y: np.ndarray) -> list[float]:
         """r = R1 Gamma, the separation vector in the inertial frame."""
-        return y[contract.R1].reshape(3, 3) @ y[contract.GAMMA]
+        a, g = y[contract.R1], y[contract.GAMMA]
+        return [float(a[3 * i] * g[0] + a[3 * i + 1] * g[1] + a[3 * i + 2] * g[2])
+                for i in range(3)]
 
     def crossing(self, g0: float, g1: float) -> int:
-        """+1 / -1 when the sign class of g (g >= 0 or g < 0) changes from g0 to g1 upwards /
-        downwards and the event looks for that direction, else 0 (as the C loop)."""
-        up0, up1 = g0 >= 0.0, g1 >= 0.0
-        if up0 == up1:
+        """The crossing over a step from g(ta) = g0 to g(tb) = g1, as ``f2bp_events_step``:
+        +1 rising (g0 < 0 <= g1), -1 falling (g0 > 0 >= g1), 0 when neither (g0 = 0: a root
+        exactly at the step's start is not a crossing) or the event does not look for that
+        direction."""
+        if g0 < 0.0 and g1 >= 0.0:
+            d = 1
+        elif g0 > 0.0 and g1 <= 0.0:
+            d = -1
+        else:
             return 0
-        d = 1 if up1 else -1
         return d if self.direction in (0, d) else 0
 
     def counts(self, y: np.ndarray) -> bool:
         """The half-plane condition inplane . r > 0 at a root (always True for other kinds)."""
-        return self.kind != "half_plane" or float(self.inplane @ self._r(y)) > 0.0
+        return self.kind != "half_plane" or _dot3(self.inplane, self._r(y)) > 0.0
 
 
 class ScipyDop853:
@@ -354,13 +369,13 @@ class ScipyDop853:
         return None
 
     def _stop_at(self, hit: EventHit) -> None:
-        """Terminal event: the state becomes (t_ev, y(t_ev)); at the restart the fired event is
-        on the after-crossing side of its root whatever g evaluates to there (g = 0 for a
-        rising, -DBL_MIN for a falling crossing), so the root does not fire again."""
+        """Terminal event: the state becomes (t_ev, y(t_ev)); at the restart the fired event's
+        g counts as 0 whatever it evaluates to there (the C's event memory), so the root does
+        not fire again (no crossing of that event in the first step after the restart)."""
         h_next = _proposed_step(self._solver)
         self._start(hit.t, hit.y.copy())
         self._h_next = h_next
-        self._g[hit.index] = 0.0 if hit.direction > 0 else -sys.float_info.min
+        self._g[hit.index] = 0.0
 
     # ---- the loop
 
