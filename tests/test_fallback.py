@@ -24,7 +24,7 @@ from oracles import analytic  # noqa: E402
 
 import f2bp_sym  # noqa: E402
 from f2bp_sym import Event, F2BPInputError, Params, contract  # noqa: E402
-from f2bp_sym.runtime.core import backends, cbuild  # noqa: E402
+from f2bp_sym.runtime.core import backends, cbuild, steppers  # noqa: E402
 from f2bp_sym.runtime.core.fallback import ScipyDop853  # noqa: E402
 
 STATUS = contract.STATUS_CODES
@@ -566,29 +566,36 @@ def test_no_crossing_for_a_root_exactly_at_the_start():
 def test_separation_root_at_the_start_and_terminal_resume():
     """|Gamma(0)| = 1.25 exactly, moving inwards: a terminal separation event at 1.25 (both
     directions) does not stop at t = 0; it stops at each later crossing (Kepler's times,
-    alternating rise/fall), and each resumed run goes on without firing the same root again."""
+    alternating rise/fall), and each resumed run goes on without firing the same root again;
+    the C dop853 (when built) stops at the same crossings."""
     p, z0, mu, pos, vel = inward_start()
     a, *_ = analytic.kepler_elements(pos, vel, mu)
     T = 2 * math.pi * math.sqrt(a**3 / mu)
     t_end = 2.3 * T
-    st = ScipyDop853(numpy_rhs(p), z0, 0.0, rtol=1e-12, atol=1e-12, t_end=t_end,
-                     events=[f2bp_sym.Event.separation(1.25, terminal=True)])
+    events = [f2bp_sym.Event.separation(1.25, terminal=True)]
+    runs = [ScipyDop853(numpy_rhs(p), z0, 0.0, rtol=1e-12, atol=1e-12, t_end=t_end,
+                        events=events)]
+    if _have_c():  # the C dop853 on the same case: the same stops
+        c_be = backends.get_backend(2, "c")
+        runs.append(steppers.Dop853(c_be.lib, c_be.rhs_ptr, p.vector, z0, 0.0, rtol=1e-12,
+                                    atol=1e-12, t_end=t_end, events=events))
     t = np.array([t_end])
-    hits = []
-    for _ in range(10):
-        status = st.advance(t, np.empty((1, st.dim)))
-        hits += st.take_events()
-        if status != STATUS["event"]:
-            break
-        assert st.current()[0] == hits[-1].t
-    assert status == STATUS["success"]
     up, down = radius_crossing_times(pos, vel, mu, 1.25, t_end)
-    assert len(hits) == up.size + down.size == 4
-    np.testing.assert_allclose([h.t for h in hits if h.direction == 1], up, rtol=0,
-                               atol=1e-9 * T)
-    np.testing.assert_allclose([h.t for h in hits if h.direction == -1], down, rtol=0,
-                               atol=1e-9 * T)
-    assert [h.direction for h in hits] == [1, -1, 1, -1]
+    for st in runs:
+        hits = []
+        for _ in range(10):
+            status = st.advance(t, np.empty((1, st.dim)))
+            hits += st.take_events()
+            if status != STATUS["event"]:
+                break
+            assert st.current()[0] == hits[-1].t
+        assert status == STATUS["success"]
+        assert len(hits) == up.size + down.size == 4
+        np.testing.assert_allclose([h.t for h in hits if h.direction == 1], up, rtol=0,
+                                   atol=1e-9 * T)
+        np.testing.assert_allclose([h.t for h in hits if h.direction == -1], down, rtol=0,
+                                   atol=1e-9 * T)
+        assert [h.direction for h in hits] == [1, -1, 1, -1]
 
 
 def test_falling_root_exactly_at_the_end_of_the_run():
