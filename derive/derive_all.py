@@ -70,7 +70,8 @@ def _cost(task) -> float:
         order, key = task[1], task[2]
         if "_o" in key:
             return 0.2 * order**3
-        return {"casimir_flow": 11, "reduction": 6, "energy": 5, "ep_hamilton": 5,
+        return {"casimir_flow": 11, "attitude_orthogonality": 30, "reduction": 6, "energy": 5,
+                "ep_hamilton": 5,
                 "lambda_jacobi": 3.5, "structure_antisymmetry": 2.7}.get(key, 1.5)
     return 2.0
 

@@ -12,40 +12,52 @@
 #define F2BP_O3_ORDER 3
 #define F2BP_O3_NSTATE 21
 #define F2BP_O3_NPARAMS 59
+#define F2BP_O3_RHS_NIN 21
 #define F2BP_O3_RHS_NOUT 21
+#define F2BP_O3_JACOBIAN_NIN 21
 #define F2BP_O3_JACOBIAN_NOUT 441
+#define F2BP_O3_ENERGY_NIN 21
 #define F2BP_O3_ENERGY_NOUT 1
+#define F2BP_O3_CASIMIR_NIN 21
 #define F2BP_O3_CASIMIR_NOUT 1
+#define F2BP_O3_POTENTIAL_NIN 21
 #define F2BP_O3_POTENTIAL_NOUT 19
+#define F2BP_O3_VELOCITIES_NIN 21
 #define F2BP_O3_VELOCITIES_NOUT 9
+#define F2BP_O3_RHS_ATTITUDE_NIN 30
+#define F2BP_O3_RHS_ATTITUDE_NOUT 30
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/* zdot = {z, H} (21 outputs) */
+/* zdot = {z, H} (21 inputs, 21 outputs) */
 void f2bp_o3_rhs(const double *z, const double *p, double *out);
 void f2bp_o3_rhs_batch(long n, const double *z, const double *p, double *out);
 
-/* out[i*21 + j] = d zdot_i / d z_j (441 outputs) */
+/* out[i*21 + j] = d zdot_i / d z_j (21 inputs, 441 outputs) */
 void f2bp_o3_jacobian(const double *z, const double *p, double *out);
 void f2bp_o3_jacobian_batch(long n, const double *z, const double *p, double *out);
 
-/* H (1 output) */
+/* H (21 inputs, 1 output) */
 void f2bp_o3_energy(const double *z, const double *p, double *out);
 void f2bp_o3_energy_batch(long n, const double *z, const double *p, double *out);
 
-/* C = |Pi1 + R Pi2|^2 (1 output) */
+/* C = |Pi1 + R Pi2|^2 (21 inputs, 1 output) */
 void f2bp_o3_casimir(const double *z, const double *p, double *out);
 void f2bp_o3_casimir_batch(long n, const double *z, const double *p, double *out);
 
-/* [V, dV/dGamma (3), dV/dR row-major (9), {Pi1, V} (3), {Pi2, V} (3)] (19 outputs) */
+/* [V, dV/dGamma (3), dV/dR row-major (9), {Pi1, V} (3), {Pi2, V} (3)] (21 inputs, 19 outputs) */
 void f2bp_o3_potential(const double *z, const double *p, double *out);
 void f2bp_o3_potential_batch(long n, const double *z, const double *p, double *out);
 
-/* [Omega1 (3), Omega2 (3), Gammadot (3)] (9 outputs) */
+/* [Omega1 (3), Omega2 (3), Gammadot (3)] (21 inputs, 9 outputs) */
 void f2bp_o3_velocities(const double *z, const double *p, double *out);
 void f2bp_o3_velocities_batch(long n, const double *z, const double *p, double *out);
+
+/* ydot = [zdot, R1 hat(Omega1)] for y = [z, R1 (9, row-major)] (30 inputs, 30 outputs) */
+void f2bp_o3_rhs_attitude(const double *z, const double *p, double *out);
+void f2bp_o3_rhs_attitude_batch(long n, const double *z, const double *p, double *out);
 
 #ifdef __cplusplus
 }

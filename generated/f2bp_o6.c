@@ -2,9 +2,10 @@
 /*
  * Full two-body problem, mutual potential to order 6: right-hand side and companions.
  *
- * z (21 doubles):
+ * z (21 doubles), then R1: y = [z, R1] (30 doubles) for rhs_attitude:
  *     R_00 R_01 R_02 R_10 R_11 R_12 R_20 R_21 R_22 Pi1_x Pi1_y Pi1_z Pi2_x Pi2_y Pi2_z
- *     Gamma_x Gamma_y Gamma_z P_x P_y P_z
+ *     Gamma_x Gamma_y Gamma_z P_x P_y P_z R1_00 R1_01 R1_02 R1_10 R1_11 R1_12 R1_20
+ *     R1_21 R1_22
  * p (187 doubles), as name=index:
  *     G=0 m1=1 m2=2 I1_00=3 I1_01=4 I1_02=5 I1_11=7 I1_12=8 I1_22=11 I2_00=12 I2_01=13
  *     I2_02=14 I2_11=16 I2_12=17 I2_22=20 K1_00=21 K1_01=22 K1_02=23 K1_11=25 K1_12=26
@@ -30,8 +31,9 @@
  *     T2_204=173 T2_150=174 T2_141=175 T2_132=176 T2_123=177 T2_114=178 T2_105=179
  *     T2_060=180 T2_051=181 T2_042=182 T2_033=183 T2_024=184 T2_015=185 T2_006=186
  *
- * Every function reads z and p and writes its outputs to out, which must not overlap them.
- * The _batch variants take n states (z: n x 21, row-major) and write n x len outputs.
+ * Every function reads z and p and writes its outputs to out, which must not overlap them;
+ * rhs_attitude reads the attitude-augmented state y = [z, R1 (9, row-major)] (30 doubles).
+ * The _batch variants take n states (n x NIN, row-major) and write n x NOUT outputs.
  * Operation counts are sympy.count_ops of the expressions after common-subexpression
  * elimination (a power counts as one pow, however it is printed).
  */
@@ -2095,7 +2097,8 @@ void f2bp_o6_rhs_batch(long n, const double *restrict z, const double *restrict 
 {
     long k;
     for (k = 0; k < n; ++k) {
-        f2bp_o6_rhs(z + k * F2BP_O6_NSTATE, p, out + k * F2BP_O6_RHS_NOUT);
+        f2bp_o6_rhs(z + k * F2BP_O6_RHS_NIN, p,
+            out + k * F2BP_O6_RHS_NOUT);
     }
 }
 
@@ -5747,7 +5750,8 @@ void f2bp_o6_jacobian_batch(long n, const double *restrict z, const double *rest
 {
     long k;
     for (k = 0; k < n; ++k) {
-        f2bp_o6_jacobian(z + k * F2BP_O6_NSTATE, p, out + k * F2BP_O6_JACOBIAN_NOUT);
+        f2bp_o6_jacobian(z + k * F2BP_O6_JACOBIAN_NIN, p,
+            out + k * F2BP_O6_JACOBIAN_NOUT);
     }
 }
 
@@ -7134,7 +7138,8 @@ void f2bp_o6_energy_batch(long n, const double *restrict z, const double *restri
 {
     long k;
     for (k = 0; k < n; ++k) {
-        f2bp_o6_energy(z + k * F2BP_O6_NSTATE, p, out + k * F2BP_O6_ENERGY_NOUT);
+        f2bp_o6_energy(z + k * F2BP_O6_ENERGY_NIN, p,
+            out + k * F2BP_O6_ENERGY_NOUT);
     }
 }
 
@@ -7187,7 +7192,8 @@ void f2bp_o6_casimir_batch(long n, const double *restrict z, const double *restr
 {
     long k;
     for (k = 0; k < n; ++k) {
-        f2bp_o6_casimir(z + k * F2BP_O6_NSTATE, p, out + k * F2BP_O6_CASIMIR_NOUT);
+        f2bp_o6_casimir(z + k * F2BP_O6_CASIMIR_NIN, p,
+            out + k * F2BP_O6_CASIMIR_NOUT);
     }
 }
 
@@ -9197,7 +9203,8 @@ void f2bp_o6_potential_batch(long n, const double *restrict z, const double *res
 {
     long k;
     for (k = 0; k < n; ++k) {
-        f2bp_o6_potential(z + k * F2BP_O6_NSTATE, p, out + k * F2BP_O6_POTENTIAL_NOUT);
+        f2bp_o6_potential(z + k * F2BP_O6_POTENTIAL_NIN, p,
+            out + k * F2BP_O6_POTENTIAL_NOUT);
     }
 }
 
@@ -9291,6 +9298,69 @@ void f2bp_o6_velocities_batch(long n, const double *restrict z, const double *re
 {
     long k;
     for (k = 0; k < n; ++k) {
-        f2bp_o6_velocities(z + k * F2BP_O6_NSTATE, p, out + k * F2BP_O6_VELOCITIES_NOUT);
+        f2bp_o6_velocities(z + k * F2BP_O6_VELOCITIES_NIN, p,
+            out + k * F2BP_O6_VELOCITIES_NOUT);
+    }
+}
+
+/*
+ * f2bp_o6_rhs_attitude: ydot = [zdot, R1 hat(Omega1)] for y = [z, R1 (9, row-major)] (30 outputs)
+ * evaluates f2bp_o6_rhs and f2bp_o6_velocities first, then operations: 27 (18 mul, 9 sub)
+ */
+void f2bp_o6_rhs_attitude(const double *restrict z, const double *restrict p, double *restrict out)
+{
+    double c_rhs[21];
+    double c_velocities[9];
+    f2bp_o6_rhs(z, p, c_rhs);
+    f2bp_o6_velocities(z, p, c_velocities);
+    const double R1_00 = z[21];
+    const double R1_01 = z[22];
+    const double R1_02 = z[23];
+    const double R1_10 = z[24];
+    const double R1_11 = z[25];
+    const double R1_12 = z[26];
+    const double R1_20 = z[27];
+    const double R1_21 = z[28];
+    const double R1_22 = z[29];
+    out[0] = c_rhs[0];
+    out[1] = c_rhs[1];
+    out[2] = c_rhs[2];
+    out[3] = c_rhs[3];
+    out[4] = c_rhs[4];
+    out[5] = c_rhs[5];
+    out[6] = c_rhs[6];
+    out[7] = c_rhs[7];
+    out[8] = c_rhs[8];
+    out[9] = c_rhs[9];
+    out[10] = c_rhs[10];
+    out[11] = c_rhs[11];
+    out[12] = c_rhs[12];
+    out[13] = c_rhs[13];
+    out[14] = c_rhs[14];
+    out[15] = c_rhs[15];
+    out[16] = c_rhs[16];
+    out[17] = c_rhs[17];
+    out[18] = c_rhs[18];
+    out[19] = c_rhs[19];
+    out[20] = c_rhs[20];
+    out[21] = R1_01*c_velocities[2] - R1_02*c_velocities[1];
+    out[22] = -R1_00*c_velocities[2] + R1_02*c_velocities[0];
+    out[23] = R1_00*c_velocities[1] - R1_01*c_velocities[0];
+    out[24] = R1_11*c_velocities[2] - R1_12*c_velocities[1];
+    out[25] = -R1_10*c_velocities[2] + R1_12*c_velocities[0];
+    out[26] = R1_10*c_velocities[1] - R1_11*c_velocities[0];
+    out[27] = R1_21*c_velocities[2] - R1_22*c_velocities[1];
+    out[28] = -R1_20*c_velocities[2] + R1_22*c_velocities[0];
+    out[29] = R1_20*c_velocities[1] - R1_21*c_velocities[0];
+}
+
+/* f2bp_o6_rhs_attitude for n states: n times the operations of f2bp_o6_rhs_attitude */
+void f2bp_o6_rhs_attitude_batch(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    long k;
+    for (k = 0; k < n; ++k) {
+        f2bp_o6_rhs_attitude(z + k * F2BP_O6_RHS_ATTITUDE_NIN, p,
+            out + k * F2BP_O6_RHS_ATTITUDE_NOUT);
     }
 }

@@ -22,6 +22,7 @@ from sympy import Rational as Q
 from f2bp_sym.codegen import environment
 from f2bp_sym.codegen.generate import (
     NSTATE,
+    call_symbol,
     jacobian_expressions,
     load_spec,
     make_spec,
@@ -634,3 +635,71 @@ def test_real_order2_spec_renders_and_compiles(tmp_path):
         zm[j] -= h
         fd[:, j] = (lib.scalar("rhs", zp, p) - lib.scalar("rhs", zm, p)) / (2 * h)
     np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-7 * np.max(np.abs(jac)))
+
+
+# -- functions that call other functions (rhs_attitude) ---------------------------------------
+
+ATT_NAMES = [f"A{i}{j}" for i in range(3) for j in range(3)]
+
+
+def attitude_spec(calls=None, extra=None):
+    """The synthetic spec on a 30-entry state with rhs_attitude = [rhs, A hat(Omega1)] read
+    through calls of rhs and velocities."""
+    base = synthetic_spec()
+    att = list(sympy.symbols(ATT_NAMES, real=True))
+    A = sympy.Matrix(3, 3, att)
+    a, b, c = (call_symbol("velocities", k) for k in range(3))
+    hat_w = sympy.Matrix([[0, -c, b], [c, 0, -a], [-b, a, 0]])
+    funcs = dict(base.functions)
+    funcs["rhs_attitude"] = [call_symbol("rhs", k) for k in range(21)] + list(A * hat_w)
+    funcs.update(extra or {})
+    return make_spec(2, list(base.state) + att, list(base.params), funcs,
+                     calls=calls if calls is not None else {"rhs_attitude": ["rhs",
+                                                                             "velocities"]})
+
+
+def test_a_function_with_calls_reads_its_callees_outputs(tmp_path, reference):
+    spec = attitude_spec()
+    assert spec.nin("rhs_attitude") == 30 and spec.nin("rhs") == 21
+    render_contract(tmp_path)
+    render_order(spec, tmp_path)
+    so = compile_c(tmp_path / "f2bp_o2.c", tmp_path / "libatt.so", "-fPIC", "-shared")
+    lib = ctypes.CDLL(str(so))
+    mod = load_module(tmp_path / "f2bp_o2_numpy.py", "f2bp_att_test")
+    assert mod.INPUT_LENGTHS["rhs_attitude"] == 30 and mod.INPUT_LENGTHS["rhs"] == 21
+    rng = np.random.default_rng(21)
+    for n in (1, 4):
+        z = random_states(n, seed=40 + n)
+        A = rng.normal(size=(n, 3, 3))
+        y = np.ascontiguousarray(np.concatenate([z, A.reshape(n, 9)], axis=1))
+        out = np.full((n, 30), np.nan)
+        fn = lib.f2bp_o2_rhs_attitude_batch
+        fn.argtypes = [ctypes.c_long, *[np.ctypeslib.ndpointer(np.float64)] * 3]
+        fn(n, y, PARAMS, out)
+        clib_ref = CLibrary(so, 2)
+        # zdot and Omega1 are the callees' values, bit for bit; A hat(w) is row x w
+        np.testing.assert_array_equal(out[:, :21], clib_ref("rhs", z, PARAMS))
+        w = clib_ref("velocities", z, PARAMS)[:, :3]
+        np.testing.assert_array_equal(out[:, 21:], np.cross(A, w[:, None, :]).reshape(n, 9))
+        got = mod.rhs_attitude(y, PARAMS)
+        np.testing.assert_array_equal(got[:, :21], mod.rhs(z, PARAMS))
+        wn = mod.velocities(z, PARAMS)[:, :3]
+        np.testing.assert_array_equal(got[:, 21:], np.cross(A, wn[:, None, :]).reshape(n, 9))
+        ref = reference("velocities", z, PARAMS)[:, :3]  # exact (mpmath) Omega1
+        assert_close(got[:, 21:], np.cross(A, ref[:, None, :]).reshape(n, 9), what="A hat(w)")
+    with pytest.raises(ValueError, match="z must have shape"):
+        mod.rhs_attitude(z, PARAMS)
+
+
+def test_calls_and_input_lengths_are_checked():
+    with pytest.raises(ValueError, match="calls"):
+        attitude_spec(calls={"rhs_attitude": ["rhs", "no_such_function"]})
+    with pytest.raises(ValueError, match="neither state nor parameters"):
+        attitude_spec(calls={})  # reads rhs__k without calling rhs
+    att = sympy.symbols(ATT_NAMES, real=True)
+    with pytest.raises(ValueError, match="neither state nor parameters"):
+        attitude_spec(extra={"casimir": [att[0] ** 2]})  # casimir reads only z (21 entries)
+    base = synthetic_spec()
+    with pytest.raises(ValueError, match="reads 30 state entries"):
+        make_spec(2, list(base.state), list(base.params),
+                  {**base.functions, "rhs_attitude": [sympy.Integer(0)] * 30})

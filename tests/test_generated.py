@@ -149,11 +149,14 @@ def test_order_header_and_module_take_their_numbers_from_the_contract(order):
     assert got[f"{macro}_NPARAMS"] == contract.nparams(order)
     for name, f in contract.FUNCTIONS.items():
         assert got[f"{macro}_{name.upper()}_NOUT"] == f.nout, name
+        assert got[f"{macro}_{name.upper()}_NIN"] == f.nin, name
     mod = _numpy_module(order)
     assert (mod.NSTATE, mod.NPARAMS, mod.ORDER) == (contract.NSTATE, contract.nparams(order),
                                                     order)
     assert mod.FUNCTIONS == tuple(contract.FUNCTIONS)
     assert mod.OUTPUT_SHAPES == {k: f.shape for k, f in contract.FUNCTIONS.items()}
+    assert mod.INPUT_LENGTHS == {k: f.nin for k, f in contract.FUNCTIONS.items()}
+    assert mod.NSTATE_ATTITUDE == contract.NSTATE_ATTITUDE
 
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")

@@ -9,11 +9,14 @@ import pytest
 import sympy as sp
 
 from f2bp_sym.definitions import state as s
+from f2bp_sym.definitions.so3 import hat
 from f2bp_sym.derivation import potential_program as pp
+from f2bp_sym.derivation.attitude import attitude_rhs
 from f2bp_sym.derivation.generic_potential import derive_generic
 from f2bp_sym.derivation.system import derive
 from f2bp_sym.verification import program_checks as pc
 from f2bp_sym.verification.identities import run_row
+from f2bp_sym.verification.zero import FAILS, IDENTICALLY, ON_SO3, classify
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +24,7 @@ def d2():
     return derive(2)
 
 
-@pytest.mark.parametrize("k", range(6))
+@pytest.mark.parametrize("k", range(8))
 def test_generic_rows(d2, k):
     row = run_row(*pc.generic_checks(d2)[k])
     assert row.ok, (row.key, row.status, row.expected)
@@ -87,3 +90,17 @@ def test_energy_along_the_field_fails_with_a_wrong_gradient(monkeypatch):
     monkeypatch.setattr(pc, "program_statements", statements)
     assert real is ex.program_statements
     assert any(v != 0 for v in pc.flow_conservation(2, "energy", points=1))
+
+
+def test_attitude_rows_need_the_right_attitude_equation():
+    W = sp.Matrix(sp.symbols("velocities__0:3", real=True))
+    # the right form passes; hat(Omega1) R1 (inertial-frame form) breaks dR2/dt = R2 hat(Omega2)
+    assert classify(pc.attitude_body2(attitude_rhs())) == IDENTICALLY
+    wrong = attitude_rhs(hat(W) * s.R1)
+    assert classify(pc.attitude_body2(wrong)) == FAILS
+    # a non-skew factor (R1 diag(Omega1)) leaves SO(3)
+    assert classify(pc.attitude_orthogonality(attitude_rhs())) == ON_SO3
+    assert classify(pc.attitude_orthogonality(attitude_rhs(s.R1 * sp.diag(*W)))) == FAILS
+    # body 2's equation needs Omega1 itself, not another vector (Omega2 in its place)
+    W2 = sp.Matrix(sp.symbols("velocities__3:6", real=True))
+    assert classify(pc.attitude_body2(attitude_rhs(s.R1 * hat(W2)))) == FAILS

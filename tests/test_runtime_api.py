@@ -1,8 +1,9 @@
 """Public runtime API: Params, input validation, simulate/Solution, backends.
 
 ``simulate`` is exercised end to end on a stand-in backend built from the hand-written
-second-order (MacCullagh) F2BP of test_integrators.py (compiled with the real attitude glue and
-integrators), so these tests do not depend on the generated code; the tests marked
+second-order (MacCullagh) F2BP of test_integrators.py (compiled with the real integrators and
+a stand-in ``rhs_attitude`` = [zdot, R1 hat(Omega1)]), so these tests do not depend on the
+generated code; the tests marked
 ``generated`` run on the generated code and skip while it is absent.
 """
 
@@ -165,11 +166,27 @@ void f2bp_o99_velocities(const double *z, const double *p, double *out)
     out[7] = P[1] / m + g[2] * out[0] - g[0] * out[2];
     out[8] = P[2] / m + g[0] * out[1] - g[1] * out[0];
 }
+
+/* y = [z, R1]: zdot, then dR1/dt = R1 hat(Omega1), row i = r_i x Omega1 */
+void f2bp_o99_rhs_attitude(const double *y, const double *p, double *out)
+{
+    double w[9];
+    int i;
+    f2bp_o99_rhs(y, p, out);
+    f2bp_o99_velocities(y, p, w);
+    for (i = 0; i < 3; ++i) {
+        const double *r = y + 21 + 3 * i;
+        out[21 + 3 * i + 0] = r[1] * w[2] - r[2] * w[1];
+        out[21 + 3 * i + 1] = r[2] * w[0] - r[0] * w[2];
+        out[21 + 3 * i + 2] = r[0] * w[1] - r[1] * w[0];
+    }
+}
 """
 O99_H = """
 void f2bp_o99_rhs(const double *z, const double *p, double *out);
 void f2bp_o99_potential(const double *z, const double *p, double *out);
 void f2bp_o99_velocities(const double *z, const double *p, double *out);
+void f2bp_o99_rhs_attitude(const double *y, const double *p, double *out);
 """
 
 
@@ -213,6 +230,11 @@ class _Funcs:
     def velocities(self, z, p):
         return self._call("velocities", 9, z, p)
 
+    def rhs_attitude(self, y, p):
+        y = np.asarray(y, dtype=float)
+        w = self.velocities(y[:21], p)[:3]
+        return np.concatenate([self.rhs(y[:21], p), np.cross(y[21:].reshape(3, 3), w).ravel()])
+
     def energy(self, z, p):
         e = _mac_energy_np(z, p, lambda zz: self.potential(zz, p))
         return e if np.ndim(z) == 2 else e[0]
@@ -228,8 +250,7 @@ def standin_lib():
     src, hdr = steppers.integrator_sources()
     path = cbuild.build_shared_library(
         "f2bp_test_standin",
-        [("test_problems.c", TEST_C), ("o99.c", O99_C), *src,
-         ("glue99.c", B._GLUE.format(N=99))],
+        [("test_problems.c", TEST_C), ("o99.c", O99_C), *src],
         headers=[("f2bp_o99.h", O99_H), steppers.contract_header(), *hdr],
     )
     return cabi.declare(cbuild.load_library(path))
@@ -241,7 +262,7 @@ class StandinC(B.CBackend):
         self.funcs = _Funcs(lib)
         self.rhs_ptr = cabi.function_pointer(lib, "f2bp_o99_rhs")
         self.potential_ptr = cabi.function_pointer(lib, "f2bp_o99_potential")
-        self.rhs_attitude_ptr = cabi.function_pointer(lib, "f2bp_glue_o99_rhs_attitude")
+        self.rhs_attitude_ptr = cabi.function_pointer(lib, "f2bp_o99_rhs_attitude")
 
     def evaluate(self, name, z, p):
         return getattr(self.funcs, name)(z, p)

@@ -193,6 +193,12 @@ FUNCTIONS: dict[str, Function] = {
             "[V, dV/dGamma (3), dV/dR row-major (9), {Pi1, V} (3), {Pi2, V} (3)]",
         ),
         Function("velocities", NSTATE, (9,), "[Omega1 (3), Omega2 (3), Gammadot (3)]"),
+        Function(
+            "rhs_attitude",
+            NSTATE_ATTITUDE,
+            (NSTATE_ATTITUDE,),
+            "ydot = [zdot, R1 hat(Omega1)] for y = [z, R1 (9, row-major)]",
+        ),
     )
 }
 

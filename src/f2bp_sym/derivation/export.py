@@ -5,8 +5,12 @@ For every order N the file holds a straight-line program (``program``: ordered
 program of :mod:`.potential_program`, then the gradient of the Hamiltonian ``Hz_l = dH/dz_l``.
 The contract's functions from :mod:`.generic_potential` (``rhs``, ``jacobian``, ``energy``,
 ``casimir``, ``potential``, ``velocities``) read the state, the parameters and the program's
-names (``Vz``, ``Vz_a``, ``Vzz_a_b``, ``Hz_l``). Expressions are written in ``sympy.srepr``
-form over real symbols (docs/architecture.md). The file is deterministic.
+names (``Vz``, ``Vz_a``, ``Vzz_a_b``, ``Hz_l``). ``state`` lists the 30 names of the
+attitude-augmented state ``y = [z, R1]``; each function reads the first ``nin`` of them
+(:data:`f2bp_sym.contract.FUNCTIONS`). ``calls`` names, per function, the functions whose
+outputs it reads as symbols ``<function>__<k>`` (``rhs_attitude``: :mod:`.attitude`).
+Expressions are written in ``sympy.srepr`` form over real symbols (docs/architecture.md). The
+file is deterministic.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import sympy as sp
 
 from .. import contract
 from ..definitions import state as s
+from .attitude import ATTITUDE_CALLS, attitude_rhs, call_symbol
 from .generic_potential import GenericSystem, derive_generic
 from .potential_program import potential_program
 
@@ -31,7 +36,12 @@ def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
         "casimir": [g.C],
         "potential": g.potential_outputs(),
         "velocities": g.velocity_outputs(),
+        "rhs_attitude": attitude_rhs(),
     }
+
+
+#: functions that read the outputs of other functions (:func:`.attitude.call_symbol`)
+CALLS: dict[str, tuple[str, ...]] = {"rhs_attitude": ATTITUDE_CALLS}
 
 
 def program_statements(order: int) -> list[tuple[sp.Symbol, sp.Expr]]:
@@ -44,6 +54,9 @@ def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
                   funcs: dict[str, list[sp.Expr]], order: int) -> None:
     layout = s.param_layout(order)
     known = set(layout.index) | set(s.Z)
+    nin = {name: contract.FUNCTIONS[name].nin for name in funcs}
+    calls = {name: {call_symbol(c, k) for c in CALLS.get(name, ())
+                    for k in range(contract.FUNCTIONS[c].nout)} for name in funcs}
     for sym, expr in statements:
         unknown = sorted(x.name for x in expr.free_symbols if x not in known)
         if unknown:
@@ -51,7 +64,8 @@ def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
         known.add(sym)
     for name, exprs in funcs.items():
         used = set().union(*(e.free_symbols for e in exprs))
-        unknown = sorted(x.name for x in used if x not in known)
+        ok = known | set(s.Y[: nin[name]]) | calls[name]
+        unknown = sorted(x.name for x in used if x not in ok)
         if unknown:
             raise RuntimeError(f"{name} reads symbols defined nowhere: {unknown}")
 
@@ -63,17 +77,19 @@ def export_json(order: int, path: Path) -> Path:
     funcs = function_table(g)
     _check_closed(prog, funcs, order)
     layout = s.param_layout(order)
-    if layout.size != contract.nparams(order) or len(s.Z) != contract.NSTATE:
+    if (layout.size != contract.nparams(order) or len(s.Z) != contract.NSTATE
+            or len(s.Y) != contract.NSTATE_ATTITUDE):
         raise RuntimeError(f"order {order}: layout disagrees with f2bp_sym.contract")
     params = [[sym.name, idx] for sym, idx in sorted(layout.index.items(), key=lambda t: t[1])]
     doc = {
         "generator": "f2bp-sym derive/derive_all.py (f2bp_sym.derivation.export)",
         "order": order,
         "nparams": layout.size,
-        "state": [x.name for x in s.Z],
+        "state": [x.name for x in s.Y],
         "params": params,
         "program": [[sym.name, sp.srepr(e)] for sym, e in prog],
         "functions": {k: [sp.srepr(e) for e in v] for k, v in funcs.items()},
+        "calls": {k: list(v) for k, v in CALLS.items()},
     }
     path.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
     return path

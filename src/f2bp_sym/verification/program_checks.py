@@ -4,7 +4,9 @@ Generic rows (order independent, symbolic): the bracket is the bivector ``B`` (s
 right-hand side is ``B grad H``); the split ``H = H_kin + V`` with V's partials as symbols
 reproduces the fully expanded order-2 equations identically; energy is conserved for every
 ``V(R, Gamma)`` identically, the Casimir and ``R^T R`` on SO(3); the Jacobian is the derivative
-of the right-hand side for an arbitrary V.
+of the right-hand side for an arbitrary V. The attitude-augmented flow ``ydot = [zdot,
+R1 hat(Omega1)]`` (the generated ``rhs_attitude``) keeps ``R1^T R1 = Id`` on SO(3), and
+``R2 = R1 R`` obeys body 2's attitude equation ``dR2/dt = R2 hat(Omega2)`` identically.
 
 Per-order rows: the program's recurrences (``D_a = d^a 1/|Gamma|``, the rotated moments
 ``M(b, c) = mu2[Y^b X^c]``) hold identically; its V equals the order-N expansion of
@@ -28,7 +30,9 @@ from ..definitions import state as s
 from ..definitions.algebra import Norm3, expand
 from ..definitions.bracket import poisson_bracket
 from ..definitions.orthogonality import quaternion_rotation
-from ..derivation.export import program_statements
+from ..definitions.so3 import hat
+from ..derivation.attitude import explicit_attitude_rhs
+from ..derivation.export import function_table, program_statements
 from ..derivation.generic_potential import (
     CONFIG_SLOTS,
     GRADIENT,
@@ -117,6 +121,36 @@ def generic_jacobian() -> list[sp.Expr]:
             for i in range(n) for j in range(n)]
 
 
+def _attitude_flow(outputs: list[sp.Expr] | None) -> tuple[sp.Matrix, sp.Matrix]:
+    """(Rdot, R1dot) of the augmented flow: the outputs of ``rhs_attitude`` as exported
+    (or ``outputs``), with the derived zdot and the Legendre map's Omega1 for its calls."""
+    g = derive_generic()
+    f = explicit_attitude_rhs(g, outputs if outputs is not None
+                              else function_table(g)["rhs_attitude"])
+    n = len(s.Z)
+    return sp.Matrix(3, 3, list(f[:9])), sp.Matrix(3, 3, list(f[n:n + 9]))
+
+
+def attitude_orthogonality(outputs: list[sp.Expr] | None = None) -> list[sp.Expr]:
+    """d/dt (R1^T R1) = R1dot^T R1 + R1^T R1dot along ydot = rhs_attitude(y), with R1
+    renamed R (and R renamed) so that the SO(3) tests, which reduce in R, apply to R1."""
+    _, R1dot = _attitude_flow(outputs)
+    M = R1dot.T * s.R1 + s.R1.T * R1dot
+    fresh = sp.symbols("Rrel_0:9", real=True)
+    swap = dict(zip(list(s.R1), list(s.R), strict=True))
+    swap.update(zip(list(s.R), fresh, strict=True))
+    return [expand(M[i, j]).xreplace(swap) for i in range(3) for j in range(i, 3)]
+
+
+def attitude_body2(outputs: list[sp.Expr] | None = None) -> list[sp.Expr]:
+    """R2 := R1 R obeys dR2/dt = R2 hat(Omega2) along ydot = rhs_attitude(y): the entries of
+    R1dot R + R1 Rdot - R1 R hat(Omega2), Omega2 = velocities[3:6] (Legendre map)."""
+    Rdot, R1dot = _attitude_flow(outputs)
+    Om2 = sp.Matrix(derive_generic().velocity_outputs()[3:6])
+    D = R1dot * s.R + s.R1 * Rdot - s.R1 * s.R * hat(Om2)
+    return [expand(x) for x in D]
+
+
 def generic_checks(d: DerivedSystem) -> list[tuple[str, str, str, str, Callable]]:
     gb = "numerator reduced modulo a Groebner basis of the SO(3) ideal"
     return [
@@ -132,6 +166,11 @@ def generic_checks(d: DerivedSystem) -> list[tuple[str, str, str, str, Callable]
          generic_orthogonality),
         ("generic_jacobian", "generated Jacobian = d zdot/dz (chain rule through V's partials)",
          IDENTICALLY, "arbitrary V(R, Gamma) as an undefined function", generic_jacobian),
+        ("attitude_orthogonality", "d/dt(R1^T R1) = 0 along ydot = [zdot, R1 hat(Omega1)] "
+         "(generated rhs_attitude)", ON_SO3, gb + " (R1 in the place of R)",
+         attitude_orthogonality),
+        ("attitude_body2", "R2 = R1 R obeys dR2/dt = R2 hat(Omega2) along rhs_attitude",
+         IDENTICALLY, "expand (Omega1, Omega2 from the Legendre map)", attitude_body2),
     ]
 
 

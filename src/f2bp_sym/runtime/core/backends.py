@@ -4,8 +4,8 @@
 * :class:`CBackend` loads the shared library of an order built by ``pip install .``, or compiles
   it at first use (:mod:`.cbuild`, cached), from ``f2bp_o{N}.c`` (in the folder of the package
   ``f2bp_sym._generated``) with the integrator sources of ``csrc/``
-  (:func:`~f2bp_sym.runtime.core.cbuild.library_inputs`) and a small glue source (the
-  attitude-augmented right-hand side); loaded with ctypes.
+  (:func:`~f2bp_sym.runtime.core.cbuild.library_inputs`); loaded with ctypes. The
+  attitude-augmented right-hand side is the generated ``f2bp_o{N}_rhs_attitude``.
 * :func:`get_backend` returns a cached backend; ``"c"`` falls back to ``"numpy"`` with a one-line
   warning when no C compiler is available (a failing compilation is raised, never hidden).
 
@@ -206,45 +206,13 @@ class NumpyBackend:
         return lambda y: np.asarray(rhs(y, p), dtype=np.float64)
 
     def rhs_attitude_fn(self, p: np.ndarray):
-        rhs, vel = self.module.rhs, self.module.velocities
-
-        def f(y: np.ndarray) -> np.ndarray:
-            z = y[:21]
-            w = np.asarray(vel(z, p), dtype=np.float64)[:3]
-            R1 = y[21:].reshape(3, 3)
-            return np.concatenate([np.asarray(rhs(z, p), dtype=np.float64),
-                                   np.cross(R1, w).ravel()])
-
-        return f
+        """``y -> [zdot, R1 hat(Omega1)]``: the generated ``rhs_attitude``."""
+        rhs_attitude = self.module.rhs_attitude
+        return lambda y: np.asarray(rhs_attitude(y, p), dtype=np.float64)
 
     def potential_fn(self, p: np.ndarray):
         pot = self.module.potential
         return lambda z: np.asarray(pot(z, p), dtype=np.float64)
-
-
-_GLUE = """\
-/* glue for order {N}, written by f2bp_sym.runtime.core.backends */
-#include "f2bp_o{N}.h"
-#include "f2bp_integrators.h"
-
-void f2bp_glue_o{N}_rhs_attitude(const double *y, const double *p, double *out);
-
-/* y = [z (21), R1 (9, row-major)]: zdot from the generated rhs, dR1/dt = R1 hat(Omega1),
- * i.e. each row of R1 turns as row x Omega1 (Omega1 = first 3 velocities). */
-void f2bp_glue_o{N}_rhs_attitude(const double *y, const double *p, double *out)
-{{
-    double w[9];
-    int i;
-    f2bp_o{N}_rhs(y, p, out);
-    f2bp_o{N}_velocities(y, p, w);
-    for (i = 0; i < 3; ++i) {{
-        const double *r = y + 21 + 3 * i;
-        out[21 + 3 * i + 0] = r[1] * w[2] - r[2] * w[1];
-        out[21 + 3 * i + 1] = r[2] * w[0] - r[0] * w[2];
-        out[21 + 3 * i + 2] = r[0] * w[1] - r[1] * w[0];
-    }}
-}}
-"""
 
 
 class CBackend:
@@ -261,7 +229,6 @@ class CBackend:
         except FileNotFoundError as exc:
             raise GeneratedCodeMissing(f"generated C code of order {N} not found in "
                                        f"{GENERATED_PACKAGE}: run `make derive` ({exc})") from None
-        src.append((f"f2bp_glue_o{N}.c", _GLUE.format(N=N)))
         # built by `pip install .` from these very inputs? then no compiler is needed
         path = cbuild.prebuilt_library(f"f2bp_o{N}", cbuild.inputs_digest(src, hdr),
                                        cbuild.PREBUILT_DIR)
@@ -287,7 +254,7 @@ class CBackend:
             self._batch[fname] = bfn
         self.rhs_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_rhs")
         self.potential_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_potential")
-        self.rhs_attitude_ptr = cabi.function_pointer(self.lib, f"f2bp_glue_o{N}_rhs_attitude")
+        self.rhs_attitude_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_rhs_attitude")
 
     #: (parameter array, ctypes pointer to its data) of the last read-only p (a Params vector)
     _p_last: tuple[np.ndarray, ctypes.c_void_p] | None = None
