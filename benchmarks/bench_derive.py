@@ -107,14 +107,18 @@ def generation_per_artifact() -> dict[str, Any]:
         t0 = time.perf_counter()
         exprs = list(spec.functions[fname])
         prelude = G.program_closure(spec, exprs)
-        kernels.append(build_kernel(fname, desc, shape, exprs, taken, prelude=prelude))
+        calls = [(c, spec.nin(c), [G.call_symbol(c, k) for k in range(spec.nout(c))])
+                 for c in spec.calls.get(fname, ())]
+        kernels.append(build_kernel(fname, desc, shape, exprs, taken, prelude=prelude,
+                                    nin=spec.nin(fname), calls=calls))
         t[f"kernel {fname} (CSE over {len(prelude)} program statements + outputs)"] = (
             time.perf_counter() - t0)
     order = spec.order
     prefix = f"f2bp_o{order}"
     files = G.order_file_names(order)
     common = {
-        "order": order, "prefix": prefix, "macro": prefix.upper(), "nstate": len(spec.state),
+        "order": order, "prefix": prefix, "macro": prefix.upper(), "nstate": G.NSTATE,
+        "nstate_attitude": len(spec.state), "contract_header": G.CONTRACT_HEADER,
         "nparams": spec.nparams, "state_names": [s.name for s in spec.state],
         "param_names": [f"{s.name}={k}" for k, s in sorted(zip(spec.param_index, spec.params,
                                                                  strict=True))],
@@ -124,7 +128,7 @@ def generation_per_artifact() -> dict[str, Any]:
     param_index = dict(zip(spec.params, spec.param_index, strict=True))
     t0 = time.perf_counter()
     c_functions = [c_function_context(k, f"{prefix}_{k.name}", state_index, param_index, names,
-                                      G.DEFAULT_MAX_STATEMENTS) for k in kernels]
+                                      G.DEFAULT_MAX_STATEMENTS, prefix=prefix) for k in kernels]
     t_cprint = time.perf_counter() - t0
     t0 = time.perf_counter()
     np_functions = [numpy_function_context(k, state_index, param_index, names) for k in kernels]
