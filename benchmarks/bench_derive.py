@@ -155,23 +155,28 @@ def compile_times(quick: bool) -> dict[str, Any]:
     cc = cbuild.find_compiler()
     _, flags = bc.compiler_info()
     flags = [f for f in flags if f not in cbuild.LIBS]
-    srcs = [bc.ROOT / "src" / "f2bp_sym" / "runtime" / "csrc" / "f2bp_integrators.c"]
+    from f2bp_sym.runtime.core import steppers
+
+    # the integrators: every csrc/*.c together (they include the generated contract header)
+    jobs = [("integrators (csrc/*.c)", sorted(steppers.CSRC.glob("*.c")))]
     if not quick:
-        srcs.insert(0, bc.C_SOURCE)
+        jobs.insert(0, (bc.C_SOURCE.name, [bc.C_SOURCE]))
+    incs = [steppers.CSRC, bc.C_SOURCE.parent]
     out = {}
     with tempfile.TemporaryDirectory(prefix="f2bp-bench-cc-") as tmp:
-        for src in srcs:
-            cmd = [*cc, *flags, f"-I{src.parent}", str(src), "-o",
-                   str(Path(tmp) / (src.stem + ".so")), *cbuild.LIBS]
+        for name, srcs in jobs:
+            stem = srcs[0].stem if len(srcs) == 1 else "integrators"
+            cmd = [*cc, *flags, *(f"-I{d}" for d in incs), *map(str, srcs), "-o",
+                   str(Path(tmp) / (stem + ".so")), *cbuild.LIBS]
             t0 = time.perf_counter()
             res = subprocess.run(cmd, capture_output=True, text=True)
             secs = time.perf_counter() - t0
-            rel = src.relative_to(bc.ROOT)
-            shown = [*cc, *flags, f"-I{rel.parent}", str(rel), "-o", f"<tmp>/{src.stem}.so",
-                     *cbuild.LIBS]
-            out[src.name] = {"seconds": secs, "ok": res.returncode == 0,
-                             "cmd": " ".join(shown), "lines": len(src.read_text().splitlines())}
-            bc.log(f"  cc {src.name}: {secs:.1f} s")
+            rels = [str(s.relative_to(bc.ROOT)) for s in srcs]
+            shown = [*cc, *flags, *(f"-I{d.relative_to(bc.ROOT)}" for d in incs), *rels, "-o",
+                     f"<tmp>/{stem}.so", *cbuild.LIBS]
+            out[name] = {"seconds": secs, "ok": res.returncode == 0, "cmd": " ".join(shown),
+                         "lines": sum(len(s.read_text().splitlines()) for s in srcs)}
+            bc.log(f"  cc {name}: {secs:.1f} s")
     return out
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import bench_common as bc
 import numpy as np
 
-CSRC = bc.ROOT / "src" / "f2bp_sym" / "runtime" / "csrc" / "f2bp_integrators.c"
+CSRC = bc.ROOT / "src" / "f2bp_sym" / "runtime" / "core" / "csrc" / "f2bp_dop853.c"
 
 
 def dop853_tableau_from_c() -> tuple[np.ndarray, np.ndarray]:
@@ -99,8 +99,11 @@ def chunking(setup: bc.Setup, orbits: float = 10, per_orbit: int = 2000,
     """Do the fixed-step C steppers give the same result when the step budget stops them in
     the middle of an output interval?  (`simulate` sizes its budgets by wall-clock time.)
     Uses the runtime's stepper classes directly; returns the block difference per method."""
+    from f2bp_sym import contract
     from f2bp_sym.runtime.core import backends as B
     from f2bp_sym.runtime.core import steppers
+
+    STATUS = contract.STATUS_CODES
 
     be = B.get_backend(2, "c")
     p = setup.params.vector
@@ -124,9 +127,9 @@ def chunking(setup: bc.Setup, orbits: float = 10, per_orbit: int = 2000,
                 done = st.stats.nout
                 status = st.advance(t_eval[done:], yout[done:],
                                     st.stats.nsteps + lim if lim else 0)
-                if status not in (B.SUCCESS, B.MAX_STEPS):
+                if status not in (STATUS["success"], STATUS["max_steps"]):
                     raise RuntimeError(f"{meth}: status {status}")
-            finals.append(yout[-1, :21].copy())
+            finals.append(yout[-1, contract.R.start:contract.NSTATE].copy())
         out[meth] = bc.block_rel_err(finals[1], finals[0])
     return out
 

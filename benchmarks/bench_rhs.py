@@ -77,7 +77,8 @@ def run(setup: bc.Setup, n_states: int, hy: Any, quick: bool = False,
     # ---- sympy.lambdify(cse=True) of the same expressions
     t_load, spec = bc.wall(lambda: load_spec(bc.SPEC_PATH))
     pvals = [float(p[k]) for k in spec.param_index]
-    t_lam, f = bc.wall(lambda: sympy.lambdify([list(spec.state), list(spec.params)],
+    zsyms = list(spec.state)[: Z.shape[1]]  # rhs reads z only (the spec's state also has R1)
+    t_lam, f = bc.wall(lambda: sympy.lambdify([zsyms, list(spec.params)],
                                               spec.inline("rhs"),
                                               modules="numpy", cse=True))
     ZT = np.ascontiguousarray(Z.T)

@@ -26,16 +26,13 @@ from typing import Any
 
 import numpy as np
 
+from ... import contract
 from . import cabi, cbuild
 from .errors import F2BPInputError
 from .params import Params, nparams
 from .steppers import CSRC
 
 __all__ = [
-    "BACKENDS",
-    "FUNCTIONS",
-    "NSTATE",
-    "STATUS",
     "CBackend",
     "GeneratedCodeMissing",
     "NumpyBackend",
@@ -43,29 +40,6 @@ __all__ = [
     "get_backend",
     "resolve_params",
 ]
-
-NSTATE = 21
-#: generated functions and their output lengths
-FUNCTIONS: dict[str, int] = {
-    "rhs": 21,
-    "jacobian": 441,
-    "energy": 1,
-    "casimir": 1,
-    "potential": 19,
-    "velocities": 9,
-}
-BACKENDS = ("c", "numpy")
-
-# status codes of the C steppers (f2bp_integrators.h)
-SUCCESS, COLLISION, MAX_STEPS, NONFINITE, STEP_TOO_SMALL, BAD_INPUT = range(6)
-STATUS = {
-    SUCCESS: "success",
-    COLLISION: "collision",
-    MAX_STEPS: "max_steps",
-    NONFINITE: "nonfinite",
-    STEP_TOO_SMALL: "step_too_small",
-    BAD_INPUT: "bad_input",
-}
 
 GENERATED_PACKAGE = "f2bp_sym._generated"
 
@@ -116,8 +90,9 @@ def resolve_params(p: Any) -> tuple[int, np.ndarray]:
 
 
 def evaluate(name: str, z: Any, p: Any, backend: str = "c") -> Any:
-    """One generated function (``name`` in :data:`FUNCTIONS`) at z (21,) or (n, 21) for a
-    :class:`Params` or a raw parameter vector (the public ``f2bp_sym.rhs`` etc.)."""
+    """One generated function (``name`` in :data:`f2bp_sym.contract.FUNCTIONS`) at one state
+    (``nin``,) or a batch (n, ``nin``) for a :class:`Params` or a raw parameter vector (the
+    public ``f2bp_sym.rhs`` etc.); output shape ``shape`` or (n, *``shape``)."""
     order, vec = resolve_params(p)
     return get_backend(order, backend).evaluate(name, z, vec)
 
@@ -143,29 +118,40 @@ def _ptr(arr: np.ndarray) -> int:
 # --------------------------------------------------------------------------------------------
 
 
-def _shape_output(name: str, out: np.ndarray, batch: bool) -> np.ndarray:
-    if name in ("energy", "casimir"):
-        return out.reshape(-1) if batch else out.reshape(())[()]
-    if name == "jacobian":
-        return out.reshape((-1, 21, 21) if batch else (21, 21))
-    return out
-
-
 _F64 = np.dtype(np.float64)
-_ZSHAPE = (NSTATE,)
-_ZBUF = ctypes.c_double * NSTATE
-#: ctypes output buffers of the scalar calls (wrapped by np.frombuffer: no address look-up)
-_OUTBUF = {name: ctypes.c_double * length for name, length in FUNCTIONS.items()}
+_FUNCTIONS = contract.FUNCTIONS
+#: ctypes input and output buffers of the scalar calls (np.frombuffer: no address look-up)
+_INBUF = {f.name: ctypes.c_double * f.nin for f in _FUNCTIONS.values()}
+_OUTBUF = {f.name: ctypes.c_double * f.nout for f in _FUNCTIONS.values()}
 
 
-def _check_z(z: Any) -> np.ndarray:
+def _function(name: str) -> contract.Function:
+    try:
+        return _FUNCTIONS[name]
+    except KeyError:
+        raise F2BPInputError(
+            f"no generated function {name!r}; functions: {tuple(_FUNCTIONS)}"
+        ) from None
+
+
+def _check_z(z: Any, nin: int) -> np.ndarray:
+    """``z`` as a C-contiguous float64 array of shape (nin,) or (n, nin)."""
     try:
         arr = np.ascontiguousarray(z, dtype=np.float64)
     except (TypeError, ValueError):
-        raise F2BPInputError(f"z must be an array of shape (21,) or (n, 21), got {z!r}") from None
-    if not (arr.shape == (NSTATE,) or (arr.ndim == 2 and arr.shape[1] == NSTATE)):
-        raise F2BPInputError(f"z must have shape (21,) or (n, 21), got shape {arr.shape}")
+        raise F2BPInputError(
+            f"z must be an array of shape ({nin},) or (n, {nin}), got {z!r}"
+        ) from None
+    if not (arr.shape == (nin,) or (arr.ndim == 2 and arr.shape[1] == nin)):
+        raise F2BPInputError(f"z must have shape ({nin},) or (n, {nin}), got shape {arr.shape}")
     return arr
+
+
+def _shaped(fn: contract.Function, out: np.ndarray, batch: bool) -> np.ndarray:
+    """Generated outputs in the contract's shape: ``fn.shape`` per state (a scalar for ())."""
+    if batch:
+        return out.reshape((-1, *fn.shape))
+    return out.reshape(fn.shape)[()] if not fn.shape else out.reshape(fn.shape)
 
 
 class NumpyBackend:
@@ -186,19 +172,17 @@ class NumpyBackend:
                 f"(orders in [tool.f2bp-sym] of pyproject.toml)"
             ) from None
         self.nparams = nparams(order)
-        for attr, want in (("NPARAMS", self.nparams), ("NSTATE", NSTATE), ("ORDER", order)):
+        for attr, want in (("NPARAMS", self.nparams), ("NSTATE", contract.NSTATE),
+                           ("ORDER", order)):
             got = getattr(self.module, attr, want)
             if got != want:
                 raise GeneratedCodeMissing(f"{modname}.{attr} = {got}, expected {want}")
 
     def evaluate(self, name: str, z: Any, p: np.ndarray) -> np.ndarray:
-        arr = _check_z(z)
-        fn = getattr(self.module, name)
-        out = np.asarray(fn(arr, p), dtype=np.float64)
-        batch = arr.ndim == 2
-        if name in ("energy", "casimir"):
-            return out.reshape(-1) if batch else out.reshape(())[()]
-        return out
+        spec = _function(name)
+        arr = _check_z(z, spec.nin)
+        out = np.asarray(getattr(self.module, name)(arr, p), dtype=np.float64)
+        return _shaped(spec, out, arr.ndim == 2)
 
     # plain callables for the NumPy steppers
     def rhs_fn(self, p: np.ndarray):
@@ -239,7 +223,7 @@ class CBackend:
         self._fn = {}
         self._scalar = {}
         self._batch = {}
-        for fname in FUNCTIONS:
+        for fname in _FUNCTIONS:
             fn = getattr(self.lib, f"f2bp_o{N}_{fname}")
             fn.restype = None
             fn.argtypes = [_VP, _VP, _VP]
@@ -275,25 +259,25 @@ class CBackend:
         return arg
 
     def evaluate(self, name: str, z: Any, p: np.ndarray) -> np.ndarray:
-        if (type(z) is np.ndarray and z.dtype is _F64 and z.shape == _ZSHAPE
+        spec = _function(name)
+        if (type(z) is np.ndarray and z.dtype is _F64 and z.shape == (spec.nin,)
                 and z.flags.c_contiguous):
             arr = z  # fast path: one state, already float64 and contiguous
         else:
-            arr = _check_z(z)
+            arr = _check_z(z, spec.nin)
         parg = self._p_arg(p)
         if arr.ndim == 1:
             # ctypes buffers in and out: no numpy address look-ups (~1.5 us each)
             out = _OUTBUF[name]()
-            self._scalar[name](_ZBUF.from_buffer_copy(arr), parg, out)
-            if name in ("energy", "casimir"):
+            self._scalar[name](_INBUF[name].from_buffer_copy(arr), parg, out)
+            if not spec.shape:
                 return np.float64(out[0])
             res = np.frombuffer(out, dtype=np.float64)
-            return res.reshape(21, 21) if name == "jacobian" else res
-        length = FUNCTIONS[name]
-        out = np.empty((arr.shape[0], length))
+            return res.reshape(spec.shape) if len(spec.shape) > 1 else res
+        out = np.empty((arr.shape[0], spec.nout))
         if arr.shape[0]:
             self._batch[name](arr.shape[0], _ptr(arr), parg, _ptr(out))
-        return _shape_output(name, out, True)
+        return _shaped(spec, out, True)
 
 
 _BACKENDS: dict[tuple[int, str], CBackend | NumpyBackend] = {}
@@ -306,8 +290,8 @@ def get_backend(order: int, backend: str = "c") -> CBackend | NumpyBackend:
     be = _BACKENDS.get(key)  # lock-free when it exists (dict reads are atomic)
     if be is not None:
         return be
-    if backend not in BACKENDS:
-        raise F2BPInputError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend not in contract.BACKENDS:
+        raise F2BPInputError(f"backend must be one of {contract.BACKENDS}, got {backend!r}")
     with _BLOCK:
         be = _BACKENDS.get(key)
         if be is not None:
