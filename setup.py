@@ -15,7 +15,6 @@ the libraries do not use the Python C API).
 
 from __future__ import annotations
 
-import ast
 import importlib.util
 import shutil
 import tomllib
@@ -40,18 +39,6 @@ def _load_cbuild(path: Path) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-def _transitional_glue(backends_py: Path) -> str | None:
-    """The C glue source (``_GLUE``, a format string in ``N``) that ``CBackend`` still appends
-    to its inputs while the attitude right-hand side is not generated code; None once
-    ``backends.py`` no longer has it.  (If the two ever disagree, the digests differ and the run
-    time compiles at first use: never a wrong library.)"""
-    for node in ast.parse(backends_py.read_text()).body:
-        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant)
-                and any(isinstance(t, ast.Name) and t.id == "_GLUE" for t in node.targets)):
-            return node.value.value
-    return None
 
 
 def configured_orders() -> list[int]:
@@ -83,7 +70,6 @@ class BuildPyWithLibraries(build_py):
     def build_libraries(self) -> None:
         build = Path(self.build_lib)
         cbuild = _load_cbuild(build / CORE / "cbuild.py")
-        glue = _transitional_glue(build / CORE / "backends.py")
         libraries = {}
         for order in configured_orders():
             try:
@@ -92,8 +78,6 @@ class BuildPyWithLibraries(build_py):
                 _warn(f"order {order} is configured but has no generated C code ({exc}): "
                       f"run `make derive`")
                 continue
-            if glue is not None:
-                src.append((f"f2bp_glue_o{order}.c", glue.format(N=order)))
             libraries[f"f2bp_o{order}"] = (src, hdr)
         out = build / CORE / "_lib"
         print(f"f2bp-sym: compiling the C libraries of {', '.join(libraries)} into {out}",
