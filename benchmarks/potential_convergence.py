@@ -10,7 +10,7 @@ evaluated with the numeric inertia integrals of two test pairs:
 * the shipped Didymos-like ``top_shape.obj`` and Dimorphos-like ``ellipsoid.obj`` (homogeneous
   polyhedra, density 2170 kg/m^3, SI units); exact = body 1's closed-form polyhedron field
   (Werner & Scheeres 1997) integrated over body 2 with the tetrahedral Gauss rule of
-  :func:`f2bp_sym.runtime.bodies.shapes.polyhedron_quadrature`, refined until it settles, and
+  :func:`f2bp_sym.runtime.bodies.quadrature.polyhedron_quadrature`, refined until it settles, and
   cross-checked at the real separation against the converged double quadrature of
   :func:`f2bp_sym.runtime.bodies.exact_potential.converged_potential`.
 
@@ -40,11 +40,11 @@ from f2bp_sym.derivation.potential import mutual_potential as series_potential
 from f2bp_sym.derivation.system import bodies
 from f2bp_sym.runtime.bodies import exact_potential as ep
 from f2bp_sym.runtime.bodies import mesh as _mesh
+from f2bp_sym.runtime.bodies.quadrature import polyhedron_quadrature
 from f2bp_sym.runtime.bodies.shapes import (
     InertiaIntegrals,
     inertia_integrals,
     monomials,
-    polyhedron_quadrature,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

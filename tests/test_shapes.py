@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from f2bp_sym.runtime.bodies import mesh as M
+from f2bp_sym.runtime.bodies import quadrature as Q
 from f2bp_sym.runtime.bodies import shapes as S
 from f2bp_sym.runtime.bodies.exact_potential import (
     ExactPotential,
@@ -179,7 +180,7 @@ def test_faceted_ellipsoid_converges_to_closed_form():
 @pytest.mark.parametrize("n", [2, 4, 6])
 def test_ellipsoid_quadrature_exact_to_degree_2n_minus_3(n):
     a, b, c = 3.0, 2.0, 1.0
-    pts, w = S.ellipsoid_quadrature(a, b, c, n=n, mass=1.5)
+    pts, w = Q.ellipsoid_quadrature(a, b, c, n=n, mass=1.5)
     assert pts.shape == (2 * n**3, 3) and np.all(w > 0)
     assert np.all((pts / [a, b, c]) ** 2 @ np.ones(3) < 1.0)
     deg = 2 * n - 3
@@ -264,7 +265,7 @@ def test_polyhedron_quadrature_is_exact_to_degree_2n_minus_1():
     for n in (1, 2, 3):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", CentreOfMassShiftWarning)
-            pts, w = S.polyhedron_quadrature(v, f, n=n, density=2.0)
+            pts, w = Q.polyhedron_quadrature(v, f, n=n, density=2.0)
             exact = inertia_integrals(vertices=v, facets=f, density=2.0, order=2 * n)
             quad = inertia_integrals(points=pts, masses=w, order=2 * n)
         assert pts.shape == (f.shape[0] * n**3, 3)
@@ -505,8 +506,8 @@ def test_far_field_maccullagh_error_falls_like_r4():
     assert slope < -3.8, (slope, err)
     assert np.polyfit(np.log(rs), np.log(err0), 1)[0] == pytest.approx(-3.0, abs=0.1)
     # centrally symmetric bodies (ellipsoids): the odd degree vanishes, error ~ r^-5
-    c1 = S.ellipsoid_quadrature(1.0, 0.8, 0.6, n=6, mass=1.0)
-    c2 = S.ellipsoid_quadrature(0.5, 0.3, 0.2, n=6, mass=0.1)
+    c1 = Q.ellipsoid_quadrature(1.0, 0.8, 0.6, n=6, mass=1.0)
+    c2 = Q.ellipsoid_quadrature(0.5, 0.3, 0.2, n=6, mass=0.1)
     E1 = inertia_integrals(ellipsoid=(1.0, 0.8, 0.6), mass=1.0, order=2)
     E2 = inertia_integrals(ellipsoid=(0.5, 0.3, 0.2), mass=0.1, order=2)
     err = [

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..core.errors import F2BPInputError
 from . import mesh as _mesh
+from . import quadrature as _quadrature
 from . import shapes as _shapes
 
 __all__ = [
@@ -205,10 +206,10 @@ def body_cloud(
 
     * ``points`` + ``masses``: as given, shifted to the centre of mass (reported by a
       :class:`~f2bp_sym.runtime.bodies.shapes.CentreOfMassShiftWarning` if needed);
-    * ``ellipsoid=(a, b, c)`` + ``mass``/``density``: :func:`~.shapes.ellipsoid_quadrature`
+    * ``ellipsoid=(a, b, c)`` + ``mass``/``density``: :func:`~.quadrature.ellipsoid_quadrature`
       (2 n^3 points, moments exact to degree 2n - 3);
     * ``vertices`` + ``facets`` or ``obj`` + ``mass``/``density``:
-      :func:`~.shapes.polyhedron_quadrature` (n^3 points per facet, exact to degree 2n - 1).
+      :func:`~.quadrature.polyhedron_quadrature` (n^3 points per facet, exact to degree 2n - 1).
     """
     given = [
         nm
@@ -223,14 +224,14 @@ def body_cloud(
     if len(given) != 1:
         raise F2BPInputError(f"body_cloud: give exactly one source, got {given or 'none'}")
     if given[0] == "points":
-        x, w = _shapes._check_points(points, masses, mass)
+        x, w = _shapes.check_points(points, masses, mass)
         com = (w @ x) / w.sum()
         size = float(np.max(np.ptp(x, axis=0))) if x.shape[0] > 1 else 1.0
-        _shapes._report_shift(com, size if size > 0 else 1.0, "points")
+        _shapes.report_com_shift(com, size if size > 0 else 1.0, "points")
         return x - com, w
     if given[0] == "ellipsoid":
-        a, b, c = _shapes._check_axes(ellipsoid)
-        return _shapes.ellipsoid_quadrature(a, b, c, n=n, mass=mass, density=density)
+        a, b, c = _shapes.check_axes(ellipsoid)
+        return _quadrature.ellipsoid_quadrature(a, b, c, n=n, mass=mass, density=density)
     if given[0] == "obj":
         v, f = _mesh.read_obj(obj)
         name = os.fspath(obj)
@@ -238,7 +239,7 @@ def body_cloud(
         if vertices is None or facets is None:
             raise F2BPInputError("body_cloud: vertices and facets go together")
         v, f, name = vertices, facets, "polyhedron"
-    return _shapes.polyhedron_quadrature(v, f, n=n, mass=mass, density=density, name=name)
+    return _quadrature.polyhedron_quadrature(v, f, n=n, mass=mass, density=density, name=name)
 
 
 def converged_potential(

@@ -55,10 +55,6 @@ __all__ = [
     "polyhedron_integrals",
     "principal_axes",
     "rotate",
-    "ellipsoid_quadrature",
-    "polyhedron_quadrature",
-    "tetrahedron_rule",
-    "gauss_jacobi",
 ]
 
 #: relative size (|com| / body extent) above which a centre-of-mass shift is reported
@@ -199,7 +195,9 @@ class InertiaIntegrals:
         )
 
 
-def _report_shift(com: np.ndarray, size: float, what: str) -> None:
+def report_com_shift(com: np.ndarray, size: float, what: str) -> None:
+    """Warn (:class:`CentreOfMassShiftWarning`) when the centre of mass ``com`` of ``what`` is
+    off the origin by more than ``COM_WARN_RTOL`` times the body's ``size``."""
     off = float(np.linalg.norm(com))
     if off > COM_WARN_RTOL * max(size, 1e-300):
         warnings.warn(
@@ -214,9 +212,9 @@ def _report_shift(com: np.ndarray, size: float, what: str) -> None:
 
 def _user_stacklevel() -> int:
     """warnings stacklevel of the first caller outside this package folder (for
-    :func:`_report_shift`, which calls it)."""
+    :func:`report_com_shift`, which calls it)."""
     here = os.path.dirname(os.path.abspath(__file__))
-    frame = sys._getframe(2)  # the caller of _report_shift
+    frame = sys._getframe(2)  # the caller of report_com_shift
     level = 2
     while frame is not None and os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == here:
         frame = frame.f_back
@@ -249,7 +247,9 @@ def _raw_point_moments(x: np.ndarray, w: np.ndarray, order: int) -> np.ndarray:
     return np.array(out)
 
 
-def _check_points(points, masses, mass) -> tuple[np.ndarray, np.ndarray]:
+def check_points(points, masses, mass) -> tuple[np.ndarray, np.ndarray]:
+    """Validated point cloud: positions (n, 3) and point masses (n,) from ``points`` and
+    ``masses`` (default equal, summing to ``mass``); errors name the bad field."""
     x = np.asarray(points, dtype=float)
     if x.ndim == 1 and x.shape == (3,):
         x = x[None, :]
@@ -280,10 +280,10 @@ def _check_points(points, masses, mass) -> tuple[np.ndarray, np.ndarray]:
 def point_integrals(points, masses=None, *, order: int, mass=None) -> InertiaIntegrals:
     """Inertia integrals of point masses (direct sums) about their centre of mass."""
     order = _check_order(order)
-    x, w = _check_points(points, masses, mass)
+    x, w = check_points(points, masses, mass)
     com = (w @ x) / w.sum()
     size = float(np.max(np.ptp(x, axis=0))) if x.shape[0] > 1 else float(np.linalg.norm(com))
-    _report_shift(com, size if size > 0 else 1.0, "points")
+    report_com_shift(com, size if size > 0 else 1.0, "points")
     vals = _raw_point_moments(x - com, w, order)
     return _from_moments(vals, order, com, f"points (n={x.shape[0]})")
 
@@ -317,7 +317,8 @@ def _ellipsoid_moment(i: int, j: int, k: int, a: float, b: float, c: float) -> f
     return num / _dfact(2 * n + 3) * a**i * b**j * c**k
 
 
-def _check_axes(ellipsoid) -> tuple[float, float, float]:
+def check_axes(ellipsoid) -> tuple[float, float, float]:
+    """Three positive finite semi-axes (a, b, c) from ``ellipsoid``; errors name the value."""
     try:
         a, b, c = (float(s) for s in ellipsoid)
     except (TypeError, ValueError):
@@ -328,7 +329,9 @@ def _check_axes(ellipsoid) -> tuple[float, float, float]:
     return a, b, c
 
 
-def _mass_from(mass, density, volume: float, what: str) -> float:
+def mass_from(mass, density, volume: float, what: str) -> float:
+    """The body's mass: ``mass``, or ``density`` times ``volume`` (exactly one of them given);
+    errors name ``what``."""
     if (mass is None) == (density is None):
         raise F2BPInputError(f"{what}: give exactly one of mass and density")
     if mass is not None:
@@ -345,8 +348,8 @@ def ellipsoid_integrals(
 ) -> InertiaIntegrals:
     """Closed-form integrals of the homogeneous ellipsoid with semi-axes a, b, c along x, y, z."""
     order = _check_order(order)
-    a, b, c = _check_axes((a, b, c))
-    m = _mass_from(mass, density, 4.0 / 3.0 * math.pi * a * b * c, "ellipsoid")
+    a, b, c = check_axes((a, b, c))
+    m = mass_from(mass, density, 4.0 / 3.0 * math.pi * a * b * c, "ellipsoid")
     vals = np.array(
         [
             m * _ellipsoid_moment(i, j, k, a, b, c)
@@ -409,7 +412,7 @@ def _tet_terms(order: int):
     return (np.array(mono), np.array(coef), np.array(cx), np.array(cy), np.array(cz))
 
 
-def _raw_polyhedron_moments(v: np.ndarray, f: np.ndarray, order: int) -> np.ndarray:
+def raw_polyhedron_moments(v: np.ndarray, f: np.ndarray, order: int) -> np.ndarray:
     """Exact integral of x^i y^j z^k over the polyhedron (unit density), contract order.
 
     The polyhedron is the signed sum of the tetrahedra (origin, facet); each monomial integral
@@ -455,13 +458,13 @@ def polyhedron_integrals(
     order = _check_order(order)
     v, f = _mesh.validate_mesh(vertices, facets, name=name)
     ref = v.mean(axis=0)
-    raw1 = _raw_polyhedron_moments(v - ref, f, 1)
+    raw1 = raw_polyhedron_moments(v - ref, f, 1)
     volume = raw1[0]
     com = ref + raw1[1:4] / volume
     size = float(np.max(np.ptp(v, axis=0)))
-    _report_shift(com, size, name)
-    m = _mass_from(mass, density, volume, name)
-    vals = _raw_polyhedron_moments(v - com, f, order) * (m / volume)
+    report_com_shift(com, size, name)
+    m = mass_from(mass, density, volume, name)
+    vals = raw_polyhedron_moments(v - com, f, order) * (m / volume)
     return _from_moments(vals, order, com, f"{name} ({f.shape[0]} facets, volume {volume:.6g})")
 
 
@@ -514,7 +517,7 @@ def inertia_integrals(
             raise F2BPInputError("inertia_integrals: density does not apply to points")
         return point_integrals(points, masses, order=order, mass=mass)
     if src == "ellipsoid":
-        a, b, c = _check_axes(ellipsoid)
+        a, b, c = check_axes(ellipsoid)
         return ellipsoid_integrals(a, b, c, order=order, mass=mass, density=density)
     if src == "obj":
         v, f = _mesh.read_obj(obj)
@@ -609,112 +612,3 @@ def rotate(T: InertiaIntegrals, Q) -> InertiaIntegrals:
         rotation=T.rotation @ Q,
         source=f"{T.source}, rotated",
     )
-
-
-# --------------------------------------------------------------------------------------------
-# quadrature point clouds (for the exact mutual potential)
-# --------------------------------------------------------------------------------------------
-
-
-def gauss_jacobi(n: int, alpha: float, beta: float) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Jacobi nodes/weights on [-1, 1] for the weight (1-x)^alpha (1+x)^beta
-    (Golub-Welsch: eigenvalues of the Jacobi matrix of the monic recurrence)."""
-    if n < 1:
-        raise F2BPInputError(f"quadrature: n must be >= 1, got {n}")
-    k = np.arange(n, dtype=float)
-    ab = alpha + beta
-    s = 2.0 * k + ab
-    diag = np.empty(n)
-    diag[0] = (beta - alpha) / (ab + 2.0)
-    if n > 1:
-        sk = s[1:]
-        diag[1:] = (beta**2 - alpha**2) / (sk * (sk + 2.0))
-    kk = np.arange(1, n, dtype=float)
-    s1 = 2.0 * kk + ab
-    off2 = 4.0 * kk * (kk + alpha) * (kk + beta) * (kk + ab) / (s1**2 * (s1 + 1.0) * (s1 - 1.0))
-    Jm = np.diag(diag) + np.diag(np.sqrt(off2), 1) + np.diag(np.sqrt(off2), -1)
-    x, vec = np.linalg.eigh(Jm)
-    mu0 = (
-        2.0 ** (ab + 1.0) * math.gamma(alpha + 1.0) * math.gamma(beta + 1.0) / math.gamma(ab + 2.0)
-    )
-    return x, mu0 * vec[0, :] ** 2
-
-
-@cache
-def tetrahedron_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Conical product rule on the unit simplex {u, v, w >= 0, u+v+w <= 1}: n^3 points, exact
-    for polynomials of degree <= 2n-1 (Stroud 1971, sec. 2.7).  Collapsed coordinates
-    u = s, v = (1-s) t, w = (1-s)(1-t) r with Jacobian (1-s)^2 (1-t); Gauss-Jacobi in s (weight
-    (1-s)^2) and t (weight (1-t)), Gauss-Legendre in r.  Returns (barycentric (n^3, 3) = (u,v,w),
-    weights summing to 1/6)."""
-    xs, ws = gauss_jacobi(n, 2.0, 0.0)
-    xt, wt = gauss_jacobi(n, 1.0, 0.0)
-    xr, wr = np.polynomial.legendre.leggauss(n)
-    s, t, r = (xs + 1) / 2, (xt + 1) / 2, (xr + 1) / 2
-    ws, wt, wr = ws / 8.0, wt / 4.0, wr / 2.0
-    S, Tt, Rr = np.meshgrid(s, t, r, indexing="ij")
-    W = ws[:, None, None] * wt[None, :, None] * wr[None, None, :]
-    u = S
-    v = (1 - S) * Tt
-    w = (1 - S) * (1 - Tt) * Rr
-    return np.stack([u.ravel(), v.ravel(), w.ravel()], axis=1), W.ravel()
-
-
-def ellipsoid_quadrature(
-    a: float, b: float, c: float, *, n: int = 8, mass=None, density=None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Point cloud (points (2 n^3, 3), masses) representing the homogeneous ellipsoid.
-
-    Spherical product rule on the unit ball mapped by diag(a, b, c): Gauss-Legendre in r (with the
-    r^2 weight) and in cos(theta) (n points each), trapezoid in phi (2n points).  It reproduces
-    every inertia integral of degree <= 2n - 3 exactly (positive weights, all points inside).
-    """
-    a, b, c = _check_axes((a, b, c))
-    if int(n) != n or n < 1:
-        raise F2BPInputError(f"ellipsoid_quadrature: n must be an integer >= 1, got {n!r}")
-    n = int(n)
-    m = _mass_from(mass, density, 4.0 / 3.0 * math.pi * a * b * c, "ellipsoid")
-    xr, wr = np.polynomial.legendre.leggauss(n)
-    r, wr = (xr + 1) / 2, wr / 2 * ((xr + 1) / 2) ** 2
-    mu, wmu = np.polynomial.legendre.leggauss(n)
-    nphi = 2 * n
-    phi = 2 * math.pi * (np.arange(nphi) + 0.5) / nphi
-    wphi = np.full(nphi, 2 * math.pi / nphi)
-    R_, M_, P_ = np.meshgrid(r, mu, phi, indexing="ij")
-    W = wr[:, None, None] * wmu[None, :, None] * wphi[None, None, :]
-    sn = np.sqrt(1 - M_**2)
-    pts = np.stack([a * R_ * sn * np.cos(P_), b * R_ * sn * np.sin(P_), c * R_ * M_], axis=-1)
-    W = W.ravel()
-    return pts.reshape(-1, 3), m * W / W.sum()
-
-
-def polyhedron_quadrature(
-    vertices, facets, *, n: int = 3, mass=None, density=None, name: str = "polyhedron"
-) -> tuple[np.ndarray, np.ndarray]:
-    """Point cloud (points (m n^3, 3), masses) representing a homogeneous closed triangle mesh.
-
-    The mesh (validated) is shifted to its centre of mass (reported if not at the origin), cut
-    into the tetrahedra (centre of mass, facet) and each is given the :func:`tetrahedron_rule`
-    of order n, weights density * det[A, B, C] * w (signed).  Moments of degree <= 2n - 1 are
-    exact.
-    For a body not star-shaped about its centre of mass some weights are negative and some points
-    lie outside the body (the signed sum is still exact for smooth integrands).
-    """
-    v, f = _mesh.validate_mesh(vertices, facets, name=name)
-    ref = v.mean(axis=0)
-    raw1 = _raw_polyhedron_moments(v - ref, f, 1)
-    volume = raw1[0]
-    com = ref + raw1[1:4] / volume
-    _report_shift(com, float(np.max(np.ptp(v, axis=0))), name)
-    m = _mass_from(mass, density, volume, name)
-    vc = v - com
-    A, B, C = vc[f[:, 0]], vc[f[:, 1]], vc[f[:, 2]]
-    det = np.einsum("ij,ij->i", A, np.cross(B, C))
-    bary, w = tetrahedron_rule(int(n))
-    pts = (
-        bary[None, :, 0, None] * A[:, None, :]
-        + bary[None, :, 1, None] * B[:, None, :]
-        + bary[None, :, 2, None] * C[:, None, :]
-    )
-    wts = det[:, None] * w[None, :] * (m / volume)
-    return pts.reshape(-1, 3), wts.ravel()
