@@ -48,14 +48,21 @@ import numpy as np
 
 from ... import contract
 from . import backends
+from .checks import (
+    check_atol,
+    check_finite,
+    check_max_steps,
+    check_positive,
+    check_rotation_matrix,
+    check_state,
+    check_times,
+)
 from .errors import F2BPInputError
 from .events import Event, EventRecord
 from .solution import Solution
 
-__all__ = ["ORTHOGONALITY_TOL", "STATUSES", "Integrator", "simulate"]
+__all__ = ["STATUSES", "Integrator", "simulate"]
 
-#: tolerance on max |R^T R - I| (and |det R - 1|) accepted for an initial attitude
-ORTHOGONALITY_TOL = 1e-10
 #: possible values of :attr:`Solution.status` and :attr:`Integrator.status`
 STATUSES = ("success", "collision", "event", "interrupted", "max_steps", "nonfinite",
             "step_too_small")
@@ -64,136 +71,9 @@ _ADAPTIVE = ("dop853", "gbs")
 _FIXED = ("rk4", "splitting")
 _DOP853_PRECISIONS = ("auto", "plain", "compensated")
 _GBS_SEQUENCES = ("romberg", "bulirsch", "harmonic")
-_ZR = contract.R
 _ZGAMMA = contract.GAMMA
 _NZ = contract.NSTATE
 _NY = contract.NSTATE_ATTITUDE
-
-
-# --------------------------------------------------------------------------------------------
-# validation
-# --------------------------------------------------------------------------------------------
-
-
-def _check_rotation(name: str, R: np.ndarray) -> None:
-    dev = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if not dev <= ORTHOGONALITY_TOL:
-        raise F2BPInputError(
-            f"{name} is not orthogonal: max |R^T R - I| = {dev:.3e} > {ORTHOGONALITY_TOL:g}"
-        )
-    det = float(np.linalg.det(R))
-    if not det > 0.0:
-        raise F2BPInputError(f"{name} is not a rotation: det = {det:.17g}")
-
-
-def check_state(z: Any, name: str = "z0") -> np.ndarray:
-    """``z`` as a float64 array of shape (21,), finite, with R on SO(3) and Gamma != 0;
-    errors name ``name`` and the bad entries."""
-    try:
-        arr = np.array(z, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise F2BPInputError(f"{name} must be an array of {_NZ} numbers, got {z!r}") from None
-    if arr.shape != (_NZ,):
-        raise F2BPInputError(f"{name} must have shape ({_NZ},), got shape {arr.shape}")
-    bad = np.flatnonzero(~np.isfinite(arr))
-    if bad.size:
-        raise F2BPInputError(
-            f"{name} has non-finite entries at indices {bad.tolist()}: {arr[bad]}"
-        )
-    _check_rotation(f"{name}[{_ZR.start}:{_ZR.stop}] (R)", arr[_ZR].reshape(3, 3))
-    if not np.linalg.norm(arr[_ZGAMMA]) > 0.0:
-        raise F2BPInputError(
-            f"{name}[{_ZGAMMA.start}:{_ZGAMMA.stop}] (Gamma) is zero: the bodies coincide"
-        )
-    return arr
-
-
-def check_times(t_eval: Any, t0: float | None) -> tuple[np.ndarray, float]:
-    """(sorted output times as float64, start time): ``t0`` defaults to ``t_eval[0]``."""
-    try:
-        t = np.array(t_eval, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise F2BPInputError(f"t_eval must be a sequence of times, got {t_eval!r}") from None
-    if t.size == 0:
-        raise F2BPInputError("t_eval is empty")
-    if not np.all(np.isfinite(t)):
-        raise F2BPInputError("t_eval has non-finite entries")
-    if np.any(np.diff(t) < 0):
-        i = int(np.flatnonzero(np.diff(t) < 0)[0])
-        raise F2BPInputError(
-            f"t_eval must be sorted ascending: t_eval[{i + 1}] = {float(t[i + 1])!r} < "
-            f"t_eval[{i}] = {float(t[i])!r}"
-        )
-    if t0 is None:
-        t0 = float(t[0])
-    else:
-        t0 = _finite("t0", t0)
-        if t[0] < t0:
-            raise F2BPInputError(
-                f"t_eval starts before t0: t_eval[0] = {float(t[0])!r} < t0 = {t0!r}"
-            )
-    return np.ascontiguousarray(t), t0
-
-
-def _finite(name: str, value: Any) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise F2BPInputError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise F2BPInputError(f"{name} must be finite, got {value!r}")
-    return x
-
-
-def _positive(name: str, value: Any) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise F2BPInputError(f"{name} must be a positive number, got {value!r}") from None
-    if not (math.isfinite(x) and x > 0.0):
-        raise F2BPInputError(f"{name} must be a positive finite number, got {value!r}")
-    return x
-
-
-def _check_atol(atol: Any, dim: int) -> float | np.ndarray:
-    """A positive scalar, or one value per state component (21; with the attitude 30, or 21
-    extended by the R entries for the 9 entries of R1)."""
-    if np.ndim(atol) == 0:
-        return _positive("atol", atol)
-    try:
-        arr = np.array(atol, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise F2BPInputError(
-            f"atol must be a number or an array of {_NZ} numbers, got {atol!r}"
-        ) from None
-    sizes = (_NZ, _NY) if dim == _NY else (_NZ,)
-    if arr.size not in sizes:
-        raise F2BPInputError(
-            f"atol must be a scalar or have {' or '.join(map(str, sizes))} entries, "
-            f"got {arr.size}"
-        )
-    bad = np.flatnonzero(~(np.isfinite(arr) & (arr > 0)))
-    if bad.size:
-        raise F2BPInputError(
-            f"atol must be positive and finite: atol[{int(bad[0])}] = {float(arr[bad[0]])!r}"
-        )
-    if dim == _NY and arr.size == _NZ:
-        arr = np.concatenate([arr, arr[_ZR]])
-    return arr
-
-
-def _check_R1(R1: Any, name: str = "R1_0") -> np.ndarray:
-    try:
-        r1 = np.array(R1, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise F2BPInputError(f"{name} must be a 3x3 rotation matrix, got {R1!r}") from None
-    if r1.shape not in ((3, 3), (9,)):
-        raise F2BPInputError(f"{name} must have shape (3, 3), got shape {r1.shape}")
-    r1 = r1.reshape(3, 3)
-    if not np.all(np.isfinite(r1)):
-        raise F2BPInputError(f"{name} has non-finite entries")
-    _check_rotation(name, r1)
-    return r1
 
 
 def _progress_printer(method: str) -> Callable[[float, float], None]:
@@ -262,19 +142,19 @@ class Integrator:
         self._order, self._pvec = backends.resolve_params(p)
         self._params = p
         z0 = check_state(z0)
-        t0 = _finite("t0", t0)
+        t0 = check_finite("t0", t0)
         self._method = method
         self._attitude = bool(attitude)
         carries_R1 = self._attitude or method == "splitting"
         dim = _NY if self._attitude and method != "splitting" else _NZ
         if method in _ADAPTIVE:
-            rtol = _positive("rtol", rtol)
-            atol = _check_atol(atol, dim)
-            h = None if h is None else _positive("h", h)
+            rtol = check_positive("rtol", rtol)
+            atol = check_atol(atol, dim)
+            h = None if h is None else check_positive("h", h)
         else:
             if h is None:
                 raise F2BPInputError(f"method {method!r} needs a step size h > 0, got h=None")
-            h = _positive("h", h)
+            h = check_positive("h", h)
         if precision not in _DOP853_PRECISIONS:
             raise F2BPInputError(f"precision must be one of {_DOP853_PRECISIONS}, got "
                                  f"{precision!r}")
@@ -287,8 +167,8 @@ class Integrator:
                 f"method {method!r} needs backend='c' (a C compiler); the NumPy backend runs "
                 f"'dop853' only (SciPy's DOP853 on the generated NumPy code)"
             )
-        self._max_steps = _check_max_steps(max_steps)
-        r1 = np.eye(3) if R1_0 is None else _check_R1(R1_0)
+        self._max_steps = check_max_steps(max_steps)
+        r1 = np.eye(3) if R1_0 is None else check_rotation_matrix(R1_0)
 
         evs = list(events)
         for k, ev in enumerate(evs):
@@ -409,7 +289,7 @@ class Integrator:
     def R1(self, value: Any) -> None:
         if not self._carries_R1:
             raise F2BPInputError("R1 is only integrated with attitude=True (or splitting)")
-        r1 = _check_R1(value, "R1")
+        r1 = check_rotation_matrix(value, "R1")
         t, y = self._stepper.current()
         y = np.array(y, dtype=np.float64)
         y[contract.R1] = r1.ravel()
@@ -434,7 +314,7 @@ class Integrator:
         """Advance to time ``t`` (>= the current time) and return the status (``"success"``,
         ``"event"``/``"collision"`` at a terminal event, ``"interrupted"``, ...); the state
         reached is ``.t``, ``.z``."""
-        target = _finite("t", t)
+        target = check_finite("t", t)
         if target < self.t:
             raise F2BPInputError(
                 f"t = {target!r} is before the current time {self.t!r}: time runs forward only"
@@ -484,7 +364,7 @@ class Integrator:
         status, message) and sets ``.status``/``.message``."""
         if not (progress is True or progress is False or progress is None or callable(progress)):
             raise F2BPInputError(f"progress must be a bool or a callable, got {progress!r}")
-        limit_steps = self._max_steps if max_steps is None else _check_max_steps(max_steps)
+        limit_steps = self._max_steps if max_steps is None else check_max_steps(max_steps)
         st = self._stepper
         t_begin = float(st.current()[0])
         t_end = float(t_eval[-1])
@@ -582,13 +462,6 @@ class Integrator:
         return (f"Integrator(method={self._method!r}, backend={self.backend!r}, t={self.t:.6g}, "
                 f"order={self._order}, attitude={self._attitude}, events={len(self._events)}, "
                 f"status={self.status!r})")
-
-
-def _check_max_steps(max_steps: Any) -> int:
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer) \
-            or max_steps < 1:
-        raise F2BPInputError(f"max_steps must be a positive integer, got {max_steps!r}")
-    return int(max_steps)
 
 
 def simulate(
