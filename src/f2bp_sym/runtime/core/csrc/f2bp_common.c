@@ -81,6 +81,35 @@ static int ev_counts(const f2bp_event *ev, const double *y)
     return ev->inplane[0] * r[0] + ev->inplane[1] * r[1] + ev->inplane[2] * r[2] > 0.0;
 }
 
+int f2bp_adaptive_args_ok(long n, long nout, const double *t_eval, double t_first,
+                          double t_end, const f2bp_options *opt)
+{
+    if (n <= 0 || nout < 0 || !(opt->rtol > 0.0) || !(opt->atol >= 0.0) ||
+        !f2bp_events_valid(opt, n) || !f2bp_check_times(t_eval, nout, t_first) ||
+        (nout > 0 && t_eval[nout - 1] > t_end)) {
+        return 0;
+    }
+    return f2bp_valid_atol(opt->atol_vec, n) && f2bp_mask_count(opt->error_mask, n) > 0;
+}
+
+int f2bp_adaptive_start(f2bp_rhs_fn f, const double *p, long n, const double *y, double *f0,
+                        const f2bp_options *opt, double hmax, double *w1, double *w2,
+                        f2bp_stats *stats, double *h)
+{
+    f(y, p, f0);
+    stats->nfev += 1;
+    if (!f2bp_all_finite(y, n) || !f2bp_all_finite(f0, n)) {
+        return F2BP_STATUS_NONFINITE;
+    }
+    if (opt->h > 0.0) {
+        *h = fmin(opt->h, hmax);
+    } else {
+        *h = f2bp_hinit(f, p, n, y, f0, hmax, opt->rtol, opt->atol, opt->atol_vec,
+                        opt->error_mask, w1, w2, &stats->nfev);
+    }
+    return F2BP_STATUS_SUCCESS;
+}
+
 int f2bp_events_valid(const f2bp_options *opt, long dim)
 {
     long i;

@@ -354,28 +354,14 @@ int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     long i, j;
     int s;
 
-    if (n <= 0 || nout < 0 || !(rtol > 0.0) || !(atol >= 0.0) ||
-        !f2bp_events_valid(opt, n) ||
-        !f2bp_check_times(t_eval, nout, dense ? t_old : t) || (nout > 0 && t_eval[nout - 1] > t_end)) {
-        status = F2BP_STATUS_BAD_INPUT;
-        goto done;
-    }
-    if (!f2bp_valid_atol(atol_vec, n) || nmask <= 0) {
+    if (!f2bp_adaptive_args_ok(n, nout, t_eval, dense ? t_old : t, t_end, opt)) {
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
     if (!st->started) {
-        f(y, p, k);
-        stats->nfev += 1;
-        if (!f2bp_all_finite(y, n) || !f2bp_all_finite(k, n)) {
-            status = F2BP_STATUS_NONFINITE;
+        status = f2bp_adaptive_start(f, p, n, y, k, opt, hmax, y1, k + n, stats, &h);
+        if (status != F2BP_STATUS_SUCCESS) {
             goto done;
-        }
-        if (opt->h > 0.0) {
-            h = fmin(opt->h, hmax);
-        } else {
-            h = f2bp_hinit(f, p, n, y, k, hmax, rtol, atol, atol_vec, mask, y1, k + n,
-                           &stats->nfev);
         }
         st->started = 1;
         reject = 0;

@@ -521,29 +521,14 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     for (j = 1; j <= kmax; ++j) {
         A[j] = A[j - 1] + (double)(seq[j - 1] - 1);
     }
-    if (n <= 0 || nout < 0 || !(rtol > 0.0) || !(atol >= 0.0) ||
-        !f2bp_events_valid(opt, n) ||
-        !f2bp_check_times(t_eval, nout, st->dense ? st->t_old : t) ||
-        (nout > 0 && t_eval[nout - 1] > t_end)) {
-        status = F2BP_STATUS_BAD_INPUT;
-        goto done;
-    }
-    if (!f2bp_valid_atol(atol_vec, n) || nmask <= 0) {
+    if (!f2bp_adaptive_args_ok(n, nout, t_eval, st->dense ? st->t_old : t, t_end, opt)) {
         status = F2BP_STATUS_BAD_INPUT;
         goto done;
     }
     if (!st->started) {
-        f(y, p, f0);
-        stats->nfev += 1;
-        if (!f2bp_all_finite(y, n) || !f2bp_all_finite(f0, n)) {
-            status = F2BP_STATUS_NONFINITE;
+        status = f2bp_adaptive_start(f, p, n, y, f0, opt, hmax, ch.arg, fnew, stats, &H);
+        if (status != F2BP_STATUS_SUCCESS) {
             goto done;
-        }
-        if (opt->h > 0.0) {
-            H = fmin(opt->h, hmax);
-        } else {
-            H = f2bp_hinit(f, p, n, y, f0, hmax, rtol, atol, atol_vec, mask, ch.arg, fnew,
-                          &stats->nfev);
         }
         k = (int)(-log10(rtol) * 0.6 + 1.5);
         k = k < 2 ? 2 : (k > kmax - 1 ? kmax - 1 : k);

@@ -158,6 +158,19 @@ double f2bp_hinit(f2bp_rhs_fn f, const double *p, long n, const double *y, const
                   double hmax, double rtol, double atol, const double *atol_vec,
                   const unsigned char *mask, double *y1, double *f1, long *nfev);
 
+/* Argument checks of the adaptive methods (dop853, gbs): 1 when n > 0, nout >= 0, rtol > 0,
+ * atol >= 0, the events, t_eval (sorted, from t_first on, not beyond t_end), atol_vec and the
+ * error mask (at least one component) are valid, else 0 (the caller returns BAD_INPUT). */
+int f2bp_adaptive_args_ok(long n, long nout, const double *t_eval, double t_first,
+                          double t_end, const f2bp_options *opt);
+
+/* Start-up of an adaptive method at (t, y): f0 = f(y) (one evaluation), then the first step,
+ * opt->h capped at hmax when given, else f2bp_hinit (w1, w2: n doubles of scratch).  Returns
+ * F2BP_STATUS_NONFINITE when y or f0 is not finite, else SUCCESS with *h set. */
+int f2bp_adaptive_start(f2bp_rhs_fn f, const double *p, long n, const double *y, double *f0,
+                        const f2bp_options *opt, double hmax, double *w1, double *w2,
+                        f2bp_stats *stats, double *h);
+
 /* number of components in the error norm (mask NULL: n); 0 is rejected by the steppers */
 static inline long f2bp_mask_count(const unsigned char *mask, long n)
 {
