@@ -19,7 +19,7 @@ def _syms(names: str) -> list[sp.Symbol]:
     return list(sp.symbols(names, real=True))
 
 
-def _symmetric(prefix: str) -> sp.Matrix:
+def symmetric_matrix(prefix: str) -> sp.Matrix:
     """A symmetric 3x3 matrix of real symbols ``prefix_ij`` (i <= j)."""
     s = {}
     for i in range(3):
@@ -54,11 +54,11 @@ G, m1, m2 = sp.symbols("G m1 m2", positive=True)
 #: the reduced mass m = m1 m2 / (m1 + m2)
 m_red = m1 * m2 / (m1 + m2)
 
-I1 = _symmetric("I1")
-I2 = _symmetric("I2")
+I1 = symmetric_matrix("I1")
+I2 = symmetric_matrix("I2")
 #: inverse inertia tensors (runtime parameters; K = I^-1 is enforced by the runtime)
-K1 = _symmetric("K1")
-K2 = _symmetric("K2")
+K1 = symmetric_matrix("K1")
+K2 = symmetric_matrix("K2")
 
 
 @dataclass(frozen=True)

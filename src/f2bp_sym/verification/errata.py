@@ -22,7 +22,7 @@ from ..derivation.hamilton import hamilton_equations
 from ..derivation.potential import mutual_potential
 from ..derivation.system import DerivedSystem
 from . import paper
-from .identities import _inverse_inertia_subs, _legendre_map, clear_delta
+from .identities import clear_delta, inverse_inertia_subs, legendre_map
 from .zero import zero_identically, zero_on_so3
 
 AGREES, DIFFERS = "agrees", "differs"
@@ -109,7 +109,7 @@ def entries(d: DerivedSystem) -> list[Callable[[], Erratum]]:
     # ------------------------------------------------------------------------ section 2
     @add
     def in_tens():
-        J = s._symmetric("J")
+        J = s.symmetric_matrix("J")
         ok = _zero(list(J_from_inertia(inertia_from_J(J)) - J), so3=False)
         return Erratum("in_tens", "section 2", _ok(ok, AGREES, DIFFERS),
                        r"\mathbb{I} = \mathrm{tr}(\mathbb{J})\,\mathrm{Id} - \mathbb{J}",
@@ -346,7 +346,7 @@ def entries(d: DerivedSystem) -> list[Callable[[], Erratum]]:
     # ------------------------------------------------------------------------ section 3
     @add
     def ham_2_b():
-        FL, K = _legendre_map(d), _inverse_inertia_subs()
+        FL, K = legendre_map(d), inverse_inertia_subs()
         E = lkin + d.V  # energy of a Lagrangian quadratic in the velocities
         ok = _zero([clear_delta(expand(d.H.xreplace(FL).xreplace(K) - E))], False)
         return Erratum("Ham_2_B", "section 3", AGREES,
@@ -382,7 +382,7 @@ def entries(d: DerivedSystem) -> list[Callable[[], Erratum]]:
     def ham_reduced():
         Hp = paper.hamiltonian_printed(d.V)
         ok = _zero([Hp - d.H], False)
-        FL, K = _legendre_map(d), _inverse_inertia_subs()
+        FL, K = legendre_map(d), inverse_inertia_subs()
         E = lkin + d.V
         # failure is proved by one exact rational point (delta_i = 1/det I_i there)
         from .identities import DELTA

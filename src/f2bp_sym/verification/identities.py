@@ -90,7 +90,7 @@ def right_star_corrected() -> list[sp.Expr]:
 
 def kinetic_trace_identity() -> list[sp.Expr]:
     """1/2 tr(hat W J hat W^T) = 1/2 W^T I W with I = tr(J) Id - J, J general symmetric."""
-    J = s._symmetric("J")
+    J = s.symmetric_matrix("J")
     body = RigidBody("general body", sp.Symbol("mu", positive=True), J)
     w = _vec("w")
     return [body.kinetic_energy_trace(hat(w)) - sp.Rational(1, 2) * (w.T * body.I * w)[0, 0]]
@@ -199,7 +199,7 @@ def orthogonality_preserved(d: DerivedSystem) -> list[sp.Expr]:
 DELTA = sp.symbols("delta_1 delta_2", positive=True)
 
 
-def _inverse_inertia_subs() -> dict[sp.Symbol, sp.Expr]:
+def inverse_inertia_subs() -> dict[sp.Symbol, sp.Expr]:
     """``K_i = adj(I_i) * delta_i`` with ``delta_i = 1/det(I_i)`` kept as a symbol."""
     sub = {}
     for I, K, dl in ((s.I1, s.K1, DELTA[0]), (s.I2, s.K2, DELTA[1])):
@@ -228,7 +228,9 @@ def clear_delta(e: sp.Expr) -> sp.Expr:
     return e
 
 
-def _legendre_map(d: DerivedSystem) -> dict[sp.Symbol, sp.Expr]:
+def legendre_map(d: DerivedSystem) -> dict[sp.Symbol, sp.Expr]:
+    """The reduced Legendre map as a substitution: momenta ``Pi1, Pi2, P`` by their expressions
+    in the velocities (``d.leg``)."""
     sub = dict(zip(s.Pi1, d.leg.Pi1, strict=True))
     sub.update(zip(s.Pi2, d.leg.Pi2, strict=True))
     sub.update(zip(s.P, d.leg.P, strict=True))
@@ -237,7 +239,7 @@ def _legendre_map(d: DerivedSystem) -> dict[sp.Symbol, sp.Expr]:
 
 def legendre_roundtrip(d: DerivedSystem) -> list[sp.Expr]:
     """FL^-1(FL(q, qdot)) = qdot with K = I^-1: the inversion solves eqs. leg_1..leg_3."""
-    FL, K = _legendre_map(d), _inverse_inertia_subs()
+    FL, K = legendre_map(d), inverse_inertia_subs()
     vel = list(d.leg.Omega1) + list(d.leg.Omega2) + list(d.leg.Gammadot)
     want = list(s.Omega1) + list(s.Omega2) + list(s.Gammadot)
     return [clear_delta(expand(v.xreplace(FL).xreplace(K) - w))
@@ -251,7 +253,7 @@ def ep_equals_hamilton(d: DerivedSystem) -> list[sp.Expr]:
     {P, H}; evaluated at z = FL(q, qdot) (with K = I^-1) they must equal the EP right-hand
     sides of Theorem 2.1 (iv); {R, H} and {Gamma, H} must give Rdot and Gammadot.
     """
-    FL, K = _legendre_map(d), _inverse_inertia_subs()
+    FL, K = legendre_map(d), inverse_inertia_subs()
     rhs = d.rhs
 
     def pull(e: sp.Expr) -> sp.Expr:
