@@ -512,7 +512,7 @@ def test_simulate_t0_before_first_output(standin, problem):
 
 def test_no_compiler_falls_back_to_numpy(monkeypatch):
     monkeypatch.setenv("CC", "/nonexistent/f2bp-cc")
-    B._BACKENDS.clear()
+    B.clear_backends()
     sentinel = object()
 
     class FakeNumpy:
@@ -526,18 +526,18 @@ def test_no_compiler_falls_back_to_numpy(monkeypatch):
     with pytest.warns(RuntimeWarning, match="NumPy backend"):
         be = B.get_backend(2, "c")
     assert isinstance(be, FakeNumpy)
-    B._BACKENDS.clear()
+    B.clear_backends()
 
 
 def test_missing_generated_code_message(monkeypatch):
-    B._BACKENDS.clear()
+    B.clear_backends()
     if not _has_generated(7):
         with pytest.raises(B.GeneratedCodeMissing, match="make derive"):
             B.get_backend(7, "numpy")
         if HAS_CC:
             with pytest.raises(B.GeneratedCodeMissing, match="make derive"):
                 B.get_backend(7, "c")
-    B._BACKENDS.clear()
+    B.clear_backends()
 
 
 # ---- the generated code ----------------------------------------------------------------------

@@ -36,6 +36,7 @@ __all__ = [
     "CBackend",
     "GeneratedCodeMissing",
     "NumpyBackend",
+    "clear_backends",
     "evaluate",
     "get_backend",
     "resolve_params",
@@ -282,6 +283,13 @@ class CBackend:
 
 _BACKENDS: dict[tuple[int, str], CBackend | NumpyBackend] = {}
 _BLOCK = _thread.allocate_lock()
+
+
+def clear_backends() -> None:
+    """Forget the cached backends (the next :func:`get_backend` builds or loads them anew, e.g.
+    after ``CC`` or the generated code changed); loaded libraries stay loaded."""
+    with _BLOCK:
+        _BACKENDS.clear()
 
 
 def get_backend(order: int, backend: str = "c") -> CBackend | NumpyBackend:
