@@ -20,7 +20,6 @@ library that holds the integrators (``CBackend.lib``, or
 from __future__ import annotations
 
 import ctypes
-import importlib.util
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -57,27 +56,18 @@ CONTRACT_HEADER = "f2bp_contract.h"
 def integrator_sources() -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
     """(sources, headers) of the integrators as ``(file name, text)`` pairs: every ``*.c`` and
     every ``*.h`` of :data:`CSRC`, sorted by name."""
-    src = [(f.name, f.read_text()) for f in sorted(CSRC.glob("*.c"))]
-    hdr = [(f.name, f.read_text()) for f in sorted(CSRC.glob("*.h"))]
-    return src, hdr
+    return cbuild.c_folder_sources(CSRC)
 
 
 def contract_header() -> tuple[str, str]:
     """``("f2bp_contract.h", text)``: the generated contract header that f2bp_integrators.h
     includes (state offsets, status codes, event kinds), from the package
     ``f2bp_sym._generated``."""
-    spec = importlib.util.find_spec(GENERATED_PACKAGE)
-    for folder in (spec.submodule_search_locations or ()) if spec is not None else ():
-        path = Path(folder) / CONTRACT_HEADER
-        if path.is_file():
-            return CONTRACT_HEADER, path.read_text()
-    from importlib import resources  # noqa: PLC0415 - e.g. an installation in a zip file
-
-    res = resources.files(GENERATED_PACKAGE) / CONTRACT_HEADER
-    if not res.is_file():
+    path = cbuild.package_folder(GENERATED_PACKAGE) / CONTRACT_HEADER
+    if not path.is_file():
         raise FileNotFoundError(f"{CONTRACT_HEADER} not found in {GENERATED_PACKAGE}: run "
                                 f"`make derive`")
-    return CONTRACT_HEADER, res.read_text()
+    return CONTRACT_HEADER, path.read_text()
 
 
 def build_integrator_library(
