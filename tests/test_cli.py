@@ -530,7 +530,7 @@ def test_ctrl_c_saves_partial_trajectory(tmp_path):
     out = tmp_path / "run.npz"
     code = ("import sys; from f2bp_sym.runtime.app.cli import main; "
             f"sys.exit(main(['simulate', 'didymos', '-o', {str(out)!r}, '--duration', "
-            "'500 orbits']))")
+            "'20000 orbits', '--outputs', '2001']))")  # ~1 min of stepping: SIGINT lands there
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
@@ -546,7 +546,7 @@ def test_ctrl_c_saves_partial_trajectory(tmp_path):
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "partial trajectory" in stderr
     run = load_run(out)
-    assert run["status"] == "interrupted" and 1 <= len(run["t"]) < 100001
+    assert run["status"] == "interrupted" and 1 <= len(run["t"]) < 2001
     assert "Traceback" not in stderr
 
 
