@@ -123,9 +123,9 @@ class Solution:
     ``"success"``); ``R1`` (n, 3, 3) is the inertial attitude of body 1 when the attitude was
     integrated (``reconstruct=True``; R1(t0) = identity unless ``R1_0`` is given), else None.
     ``t_reached`` is the time the integrator reached (the end of its last accepted step).
-    ``status``: ``"success"``; ``"collision"`` (|Gamma| < min_separation after a step; the
-    outputs before it are kept, and for dop853 also those inside the last step that are still
-    above the floor); ``"interrupted"`` (Ctrl-C / KeyboardInterrupt between chunks);
+    ``status``: ``"success"``; ``"collision"`` (|Gamma| fell to ``min_separation``, a terminal
+    separation event: the run stops at the crossing time, the outputs up to it are kept);
+    ``"interrupted"`` (Ctrl-C / KeyboardInterrupt between chunks);
     ``"max_steps"``; ``"nonfinite"`` (NaN/Inf in the state or right-hand side);
     ``"step_too_small"`` (dop853 step-size underflow, e.g. at a singularity); ``"event"`` (a
     terminal event).  ``params``: the :class:`~f2bp_sym.runtime.core.params.Params` or
