@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from f2bp_sym import contract
+
 ROOT = Path(__file__).resolve().parents[1]
 BENCH_DIR = ROOT / "benchmarks"
 SPEC_PATH = ROOT / "generated" / "expressions_o2.json"
@@ -150,7 +152,7 @@ def random_states(z0: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarra
     Pi2, P random directions with magnitudes 0.5..1.5 times those of ``z0``; Gamma a random
     direction with |Gamma| in 0.8..1.5 times |Gamma0| (well away from 0 and from contact)."""
     Z = np.empty((n, 21))
-    Z[:, 0:9] = random_rotations(n, rng).reshape(n, 9)
+    Z[:, contract.R] = random_rotations(n, rng).reshape(n, 9)
     for name, lo, hi in (("Pi1", 0.5, 1.5), ("Pi2", 0.5, 1.5), ("Gamma", 0.8, 1.5),
                          ("P", 0.5, 1.5)):
         sl = BLOCKS[name]
@@ -172,9 +174,9 @@ def perturbed_states(z0: np.ndarray, n: int, rng: np.random.Generator,
     """(n, 21) perturbations of ``z0``: R turned by a random rotation of about ``rel`` rad,
     Pi1, Pi2, Gamma, P changed by random vectors of relative size ``rel``."""
     Z = np.tile(z0, (n, 1))
-    R0 = z0[:9].reshape(3, 3)
+    R0 = z0[contract.R].reshape(3, 3)
     for i in range(n):
-        Z[i, :9] = (small_rotation(rel * rng.standard_normal(3)) @ R0).ravel()
+        Z[i, contract.R] = (small_rotation(rel * rng.standard_normal(3)) @ R0).ravel()
     for name in ("Pi1", "Pi2", "Gamma", "P"):
         sl = BLOCKS[name]
         Z[:, sl] += rel * float(np.linalg.norm(z0[sl])) * rng.standard_normal((n, 3))

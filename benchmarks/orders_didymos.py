@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import f2bp_sym as fb
+from f2bp_sym import contract
 from f2bp_sym.runtime.app.scenario import load_scenario
 from f2bp_sym.runtime.bodies import mesh
 
@@ -42,18 +43,18 @@ def didymos_mesh() -> tuple[np.ndarray, np.ndarray, str]:
 
 def libration(z: np.ndarray) -> np.ndarray:
     """Angle (rad) of Dimorphos' x axis from the direction to Didymos, about the orbit normal."""
-    R = z[:, :9].reshape(-1, 3, 3)
+    R = z[:, contract.R].reshape(-1, 3, 3)
     a = R[:, :, 0]
-    G = z[:, 15:18]
+    G = z[:, contract.GAMMA]
     u = -G / np.linalg.norm(G, axis=1)[:, None]
-    n = np.cross(G, z[:, 18:21])
+    n = np.cross(G, z[:, contract.P])
     n /= np.linalg.norm(n, axis=1)[:, None]
     return np.arctan2(np.einsum("ij,ij->i", n, np.cross(u, a)), np.einsum("ij,ij->i", u, a))
 
 
 def orbit_phase(z: np.ndarray, R1: np.ndarray) -> np.ndarray:
     """Unwrapped inertial angle of the separation vector in the initial orbit plane."""
-    r = np.einsum("nij,nj->ni", R1, z[:, 15:18])
+    r = np.einsum("nij,nj->ni", R1, z[:, contract.GAMMA])
     return np.unwrap(np.arctan2(r[:, 1], r[:, 0]))
 
 
@@ -92,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         wall = time.perf_counter() - t0
         if sol.status != "success":
             raise SystemExit(f"order {order}: {sol.status} {sol.message}")
-        runs[order] = dict(sol=sol, wall=wall, sep=np.linalg.norm(sol.z[:, 15:18], axis=1),
+        runs[order] = dict(sol=sol, wall=wall, sep=np.linalg.norm(sol.z[:, contract.GAMMA], axis=1),
                            lib=np.degrees(libration(sol.z)),
                            phase=orbit_phase(sol.z, sol.R1))
         print(f"order {order}: {wall:.2f} s, {sol.naccept} steps, energy drift "

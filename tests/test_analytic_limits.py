@@ -20,6 +20,8 @@ import pytest
 from oracles import analytic
 from oracles.newton_euler import rotation
 
+from f2bp_sym import contract
+
 
 def package():
     """The package's runtime; an import failure is a test failure, not a skip."""
@@ -119,20 +121,20 @@ def test_kepler_limit_spherical_bodies():
     sol = f2.simulate(z0, p, t, method="dop853", rtol=KEPLER_RTOL, atol=KEPLER_RTOL)
     assert sol.status == "success", sol.message
     z = np.asarray(sol.z)
-    Gam, P = z[:, 15:18], z[:, 18:21]
-    pos, vel = analytic.kepler(z0[15:18], z0[18:21] / MRED, mu, t)
+    Gam, P = z[:, contract.GAMMA], z[:, contract.P]
+    pos, vel = analytic.kepler(z0[contract.GAMMA], z0[contract.P] / MRED, mu, t)
     err_r = np.max(np.abs(Gam - pos)) / np.max(np.abs(pos))
     err_v = np.max(np.abs(P / MRED - vel)) / np.max(np.abs(vel))
     assert err_r < 1e-10 and err_v < 1e-10, (err_r, err_v)
     # body 1 keeps zero spin, body 2 spins uniformly: Pi2 constant, R(t) = exp(t hat(w)) R(0)
-    Pi1, Pi2 = z[:, 9:12], z[:, 12:15]
-    L = np.linalg.norm(z0[9:12])
+    Pi1, Pi2 = z[:, contract.PI1], z[:, contract.PI2]
+    L = np.linalg.norm(z0[contract.PI1])
     assert np.max(np.abs(Pi1 - cross_rows(Gam, P))) < 1e-12 * L
-    assert np.max(np.abs(Pi2 - z0[12:15])) < 1e-12 * np.linalg.norm(z0[12:15])
-    R0 = z0[:9].reshape(3, 3)
-    w = R0 @ (z0[12:15] / I2)
+    assert np.max(np.abs(Pi2 - z0[contract.PI2])) < 1e-12 * np.linalg.norm(z0[contract.PI2])
+    R0 = z0[contract.R].reshape(3, 3)
+    w = R0 @ (z0[contract.PI2] / I2)
     Rex = np.array([rotation(ti * w) @ R0 for ti in t])
-    assert np.max(np.abs(z[:, :9].reshape(-1, 3, 3) - Rex)) < 1e-10
+    assert np.max(np.abs(z[:, contract.R].reshape(-1, 3, 3) - Rex)) < 1e-10
 
 
 # ------------------------------------------------------------------------------------------------
@@ -185,22 +187,23 @@ def test_free_top_body2_non_spinning_body1():
     sol = f2.simulate(z0, p, t, method="dop853", rtol=1e-13, atol=1e-13)
     assert sol.status == "success", sol.message
     z = np.asarray(sol.z)
-    assert np.min(np.linalg.norm(z[:, 15:18], axis=1)) > 2.5
+    assert np.min(np.linalg.norm(z[:, contract.GAMMA], axis=1)) > 2.5
     Om2_ex = analytic.euler_top(I2_TOP, Om2, t)
-    err = np.max(np.abs(z[:, 12:15] / I2_TOP - Om2_ex)) / np.max(np.abs(Om2))
+    err = np.max(np.abs(z[:, contract.PI2] / I2_TOP - Om2_ex)) / np.max(np.abs(Om2))
     assert err < 1e-11, err
     # dop853 keeps R orthogonal to its integration error (the splitting test below: round-off)
-    R = z[:, :9].reshape(-1, 3, 3)
+    R = z[:, contract.R].reshape(-1, 3, 3)
     orth = np.max(np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)))
     assert orth < 1e-10, orth
     # body-1 frame inertial: spatial angular momentum R Pi2 of body 2 is constant
-    L2 = np.einsum("nij,nj->ni", R, z[:, 12:15])
-    assert np.max(np.abs(L2 - R0 @ z0[12:15])) < 1e-10 * np.linalg.norm(z0[12:15])
+    L2 = np.einsum("nij,nj->ni", R, z[:, contract.PI2])
+    assert np.max(np.abs(L2 - R0 @ z0[contract.PI2])) < 1e-10 * np.linalg.norm(z0[contract.PI2])
     # free relative motion along a straight line
     Gam_ex = Gam0 + t[:, None] * P0 / MRED
-    assert np.max(np.abs(z[:, 15:18] - Gam_ex)) < 1e-11 * np.max(np.abs(Gam_ex))
-    assert np.max(np.abs(z[:, 18:21] - P0)) < 1e-13
-    assert np.max(np.abs(z[:, 9:12] - cross_rows(z[:, 15:18], z[:, 18:21]))) < 1e-12
+    assert np.max(np.abs(z[:, contract.GAMMA] - Gam_ex)) < 1e-11 * np.max(np.abs(Gam_ex))
+    assert np.max(np.abs(z[:, contract.P] - P0)) < 1e-13
+    orbital = cross_rows(z[:, contract.GAMMA], z[:, contract.P])
+    assert np.max(np.abs(z[:, contract.PI1] - orbital)) < 1e-12
 
 
 def test_free_tops_both_bodies_spinning():
@@ -222,13 +225,13 @@ def test_free_tops_both_bodies_spinning():
     sol = f2.simulate(z0, p, t, method="dop853", rtol=1e-13, atol=1e-13)
     assert sol.status == "success", sol.message
     z = np.asarray(sol.z)
-    assert np.min(np.linalg.norm(z[:, 15:18], axis=1)) > 1.5
-    Om1_num = (z[:, 9:12] - cross_rows(z[:, 15:18], z[:, 18:21])) / I1_TOP
-    Om2_num = z[:, 12:15] / I2_TOP
+    assert np.min(np.linalg.norm(z[:, contract.GAMMA], axis=1)) > 1.5
+    Om1_num = (z[:, contract.PI1] - cross_rows(z[:, contract.GAMMA], z[:, contract.P])) / I1_TOP
+    Om2_num = z[:, contract.PI2] / I2_TOP
     e1 = np.max(np.abs(Om1_num - analytic.euler_top(I1_TOP, Om1, t))) / np.max(np.abs(Om1))
     e2 = np.max(np.abs(Om2_num - analytic.euler_top(I2_TOP, Om2, t))) / np.max(np.abs(Om2))
     assert e1 < 1e-11 and e2 < 1e-11, (e1, e2)
-    R = z[:, :9].reshape(-1, 3, 3)
+    R = z[:, contract.R].reshape(-1, 3, 3)
     assert np.max(np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3))) < 1e-10
 
 
@@ -251,12 +254,13 @@ def test_free_top_splitting_second_order_and_orthogonal():
         sol = f2.simulate(z0, p, t, method="splitting", h=h)
         assert sol.status == "success", sol.message
         z = np.asarray(sol.z)
-        R = z[:, :9].reshape(-1, 3, 3)
+        R = z[:, contract.R].reshape(-1, 3, 3)
         assert np.max(np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3))) < 1e-14
-        C = np.sum((z[:, 9:12] + np.einsum("nij,nj->ni", R, z[:, 12:15])) ** 2, axis=1)
+        total = z[:, contract.PI1] + np.einsum("nij,nj->ni", R, z[:, contract.PI2])
+        C = np.sum(total**2, axis=1)
         assert np.max(np.abs(C - C[0])) < 1e-12 * C[0]
         Om_ex = analytic.euler_top(I2_TOP, Om2, t)
-        errs.append(np.max(np.abs(z[:, 12:15] / I2_TOP - Om_ex)) / np.max(np.abs(Om2)))
+        errs.append(np.max(np.abs(z[:, contract.PI2] / I2_TOP - Om_ex)) / np.max(np.abs(Om2)))
     ratios = [errs[0] / errs[1], errs[1] / errs[2]]
     assert errs[-1] < 1e-3, errs
     assert all(3.5 < q < 4.5 for q in ratios), (errs, ratios)

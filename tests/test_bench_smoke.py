@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from f2bp_sym import contract
+
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 pytest.importorskip("scipy")
@@ -45,10 +47,10 @@ def test_helpers(run_all):
     rng = np.random.default_rng(0)
     z0 = bc.didymos(1, 10).z0
     Z = bc.random_states(z0, 50, rng)
-    R = Z[:, :9].reshape(-1, 3, 3)
+    R = Z[:, contract.R].reshape(-1, 3, 3)
     assert np.allclose(np.einsum("nki,nkj->nij", R, R), np.eye(3), atol=1e-12)
     assert np.allclose(np.linalg.det(R), 1.0)
-    sep = np.linalg.norm(Z[:, 15:18], axis=1) / np.linalg.norm(z0[15:18])
+    sep = np.linalg.norm(Z[:, contract.GAMMA], axis=1) / np.linalg.norm(z0[contract.GAMMA])
     assert sep.min() >= 0.8 - 1e-12 and sep.max() <= 1.5 + 1e-12
     zp = bc.perturbed_states(z0, 3, rng)
     assert 0 < bc.block_rel_err(zp[0], z0) < 1e-2

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from scenario_texts import SMALL
 
+from f2bp_sym import contract
 from f2bp_sym.runtime.app import cli
 from f2bp_sym.runtime.app.output import load_run, run_record, save_run, write_npz_atomic
 from f2bp_sym.runtime.app.scenario import G_SI, load_scenario, loads_scenario
@@ -41,8 +42,8 @@ def kepler_fake(stop_after=None, status="success"):
     returned as a real Solution (its series evaluated by the NumPy backend)."""
 
     def simulate(z0, p, t_eval, **kw):
-        r0 = z0[15:18]
-        P0 = z0[18:21]
+        r0 = z0[contract.GAMMA]
+        P0 = z0[contract.P]
         m = p.m1 * p.m2 / (p.m1 + p.m2)
         n = np.linalg.norm(np.cross(r0, P0 / m)) / (r0 @ r0)
         t = np.asarray(t_eval)
@@ -294,7 +295,7 @@ def test_libration_angle():
     for k, ang in ((1, -30.0), (2, 100.0)):
         c, s = math.cos(math.radians(ang)), math.sin(math.radians(ang))
         Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-        z[k, 0:9] = (Rz @ scen.z0[0:9].reshape(3, 3)).ravel()
+        z[k, contract.R] = (Rz @ scen.z0[contract.R].reshape(3, 3)).ravel()
     lib = libration_angle(z)
     np.testing.assert_allclose(lib, [12.0, -18.0, 112.0 - 180.0], atol=1e-9)
 
@@ -396,13 +397,13 @@ def test_end_to_end_small(tmp_path, capsys, small):
     run = load_run(out)
     assert run["status"] == "success" and run["z"].shape == (41, 21)
     # spheres on a circular orbit stay on it
-    sep = np.linalg.norm(run["z"][:, 15:18], axis=1)
+    sep = np.linalg.norm(run["z"][:, contract.GAMMA], axis=1)
     assert np.max(np.abs(sep - 1200.0)) < 1e-6 * 1200.0
     assert run["diagnostics"]["energy_rel_drift"] < 1e-9
     assert run["diagnostics"]["casimir_rel_drift"] < 1e-9
     # after one orbit the inertial relative position R1 Gamma is back where it started (Gamma
     # itself is in the frame of body 1, which spins with a 2.26 h period)
-    r = np.einsum("nij,nj->ni", run["R1"], run["z"][:, 15:18])
+    r = np.einsum("nij,nj->ni", run["R1"], run["z"][:, contract.GAMMA])
     np.testing.assert_allclose(r[-1], r[0], atol=1e-6 * 1200.0)
     np.testing.assert_allclose(run["r2_inertial"] - run["r1_inertial"], r, atol=1e-9)
     # body 1's spin is constant for spheres: the body-1 frame turns by Omega1 t
@@ -411,7 +412,7 @@ def test_end_to_end_small(tmp_path, capsys, small):
     expect = np.column_stack([np.cos(ang) * r[:, 0] + np.sin(ang) * r[:, 1],
                               -np.sin(ang) * r[:, 0] + np.cos(ang) * r[:, 1], r[:, 2]])
     # measured max deviation 7.55e-7 (6.3e-10 * 1200)
-    np.testing.assert_allclose(run["z"][:, 15:18], expect, rtol=0, atol=2.5e-9 * 1200.0)
+    np.testing.assert_allclose(run["z"][:, contract.GAMMA], expect, rtol=0, atol=2.5e-9 * 1200.0)
 
 
 @needs_simulate
@@ -451,7 +452,7 @@ def test_end_to_end_collision(tmp_path, capsys):
     run = load_run(out)
     assert run["status"] == "collision"
     assert 2 <= len(run["t"]) < 1001
-    assert np.linalg.norm(run["z"][-1, 15:18]) >= 475.0 - 1e-6
+    assert np.linalg.norm(run["z"][-1, contract.GAMMA]) >= 475.0 - 1e-6
     # atol = "scaled" (relative to each state block) keeps the steps large at rtol = 1e-11
     # (a scalar atol of 1e-12 kg m^2/s is below the round-off of the spheres' zero torque)
     code, stdout, err = run_cli("simulate", p, "-o", out, "--rtol", "1e-11", "--atol", "scaled",

@@ -19,6 +19,7 @@ import pytest
 import sympy
 from sympy import Rational as Q
 
+from f2bp_sym import contract
 from f2bp_sym.codegen import environment
 from f2bp_sym.codegen.generate import (
     NSTATE,
@@ -41,7 +42,7 @@ STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 FUNCTIONS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities")
 SHAPES = {
     "rhs": (21,),
-    "jacobian": (21, 21),
+    "jacobian": (contract.NSTATE, contract.NSTATE),
     "energy": (),
     "casimir": (),
     "potential": (19,),
@@ -62,9 +63,9 @@ def synthetic_functions(
 ) -> dict[str, list[sympy.Expr]]:
     """rhs = S grad H for a constant antisymmetric S, with sqrt, r**-3/2, r**-5/2, squares."""
     G, m1, m2, a, b = params
-    R = sympy.Matrix(3, 3, state[:9])
-    Pi1, Pi2 = sympy.Matrix(state[9:12]), sympy.Matrix(state[12:15])
-    Gam, P = sympy.Matrix(state[15:18]), sympy.Matrix(state[18:21])
+    R = sympy.Matrix(3, 3, state[contract.R])
+    Pi1, Pi2 = sympy.Matrix(state[contract.PI1]), sympy.Matrix(state[contract.PI2])
+    Gam, P = sympy.Matrix(state[contract.GAMMA]), sympy.Matrix(state[contract.P])
     r2 = Gam.dot(Gam)
     J = sympy.diag(Q(1, 3), 2, Q(7, 2))
     V = (
@@ -80,12 +81,12 @@ def synthetic_functions(
         + V
     )
     grad = [sympy.diff(H, s) for s in state]
-    rhs = [grad[(i + 7) % 21] - grad[(i + 14) % 21] for i in range(21)]
+    rhs = [grad[(i + 7) % 21] - grad[(i + 14) % 21] for i in range(contract.NSTATE)]
     casimir = (Pi1 + R * Pi2).dot(Pi1 + R * Pi2)
     potential = (
         [V]
-        + [sympy.diff(V, s) for s in state[15:18]]
-        + [sympy.diff(V, s) for s in state[:9]]
+        + [sympy.diff(V, s) for s in state[contract.GAMMA]]
+        + [sympy.diff(V, s) for s in state[contract.R]]
         + [sympy.Integer(0), Q(3, 2), sympy.pi * b]
         + [sympy.sqrt(m1 + Pi2[0] ** 2) * Pi2[1], (Gam[0] + 3) ** Q(3, 2) / 5, r2**-2]
     )
@@ -110,7 +111,7 @@ def random_states(n: int, seed: int) -> np.ndarray:
     z = rng.uniform(-1.0, 1.0, size=(n, NSTATE))
     gamma = rng.normal(size=(n, 3))
     gamma *= rng.uniform(1.5, 3.0, size=(n, 1)) / np.linalg.norm(gamma, axis=1, keepdims=True)
-    z[:, 15:18] = gamma
+    z[:, contract.GAMMA] = gamma
     return z
 
 
@@ -423,9 +424,9 @@ def test_large_batch(name, clib, npmod, reference):
 def test_jacobian_matches_central_differences(clib, npmod):
     z = random_states(4, seed=11)
     for zk in z:
-        jac = clib.scalar("jacobian", zk, PARAMS).reshape(21, 21)
-        fd = np.empty((21, 21))
-        for j in range(21):
+        jac = clib.scalar("jacobian", zk, PARAMS).reshape(contract.NSTATE, contract.NSTATE)
+        fd = np.empty((contract.NSTATE, contract.NSTATE))
+        for j in range(contract.NSTATE):
             h = 1e-5 * max(1.0, abs(zk[j]))
             zp, zm = zk.copy(), zk.copy()
             zp[j] += h
@@ -627,9 +628,9 @@ def test_real_order2_spec_renders_and_compiles(tmp_path):
         assert_close(getattr(mod, name)(z, p).reshape(16, -1), lib(name, z, p), what=f"real {name}")
     # jacobian against central differences of the C rhs
     zk = z[0]
-    jac = lib.scalar("jacobian", zk, p).reshape(21, 21)
-    fd = np.empty((21, 21))
-    for j in range(21):
+    jac = lib.scalar("jacobian", zk, p).reshape(contract.NSTATE, contract.NSTATE)
+    fd = np.empty((contract.NSTATE, contract.NSTATE))
+    for j in range(contract.NSTATE):
         h = 1e-5 * max(1.0, abs(zk[j]))
         zp, zm = zk.copy(), zk.copy()
         zp[j] += h
@@ -652,7 +653,8 @@ def attitude_spec(calls=None, extra=None):
     a, b, c = (call_symbol("velocities", k) for k in range(3))
     hat_w = sympy.Matrix([[0, -c, b], [c, 0, -a], [-b, a, 0]])
     funcs = dict(base.functions)
-    funcs["rhs_attitude"] = [call_symbol("rhs", k) for k in range(21)] + list(A * hat_w)
+    zdot = [call_symbol("rhs", k) for k in range(contract.NSTATE)]
+    funcs["rhs_attitude"] = zdot + list(A * hat_w)
     funcs.update(extra or {})
     return make_spec(2, list(base.state) + att, list(base.params), funcs,
                      calls=calls if calls is not None else {"rhs_attitude": ["rhs",

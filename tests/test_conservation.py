@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 from oracles import newton_euler as ne
 
+from f2bp_sym import contract
+
 
 def package():
     """The package's runtime; an import failure is a test failure, not a skip."""
@@ -102,7 +104,7 @@ def splitting_run(f2, sc, p, norbits):
 
 
 def check_splitting(f2, sc, p, t, z):
-    R = z[:, :9].reshape(-1, 3, 3)
+    R = z[:, contract.R].reshape(-1, 3, 3)
     orth = float(np.max(np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3))))
     E, C, Eo, Co = first_integrals(f2, p, oracle_bodies(sc), z, stride=max(1, len(z) // 2000))
     dE = E - E[0]

@@ -25,6 +25,9 @@ import pytest
 import f2bp_sym
 from f2bp_sym import contract
 
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
+
 ROOT = Path(__file__).resolve().parents[1]
 ORDERS = tuple(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["f2bp-sym"]["orders"])
 G = 0.8
@@ -122,7 +125,7 @@ def expansion_errors(backend: str) -> dict[int, tuple[float, float, float]]:
         p = params(N)
         pot = np.asarray(f2bp_sym.potential(z, p, backend=backend))
         EN = float(f2bp_sym.energy(z, p, backend=backend))
-        eF = float(np.linalg.norm(pot[1:4] - dV) / np.linalg.norm(dV))
+        eF = float(np.linalg.norm(pot[DV_DGAMMA] - dV) / np.linalg.norm(dV))
         out[N] = (abs(pot[0] - V) / abs(V), eF, abs(EN - H) / abs(H))
     return out
 

@@ -34,11 +34,12 @@ def _states(n: int, seed: int) -> np.ndarray:
         q *= np.sign(np.diag(r))
         if np.linalg.det(q) < 0:
             q[:, 0] *= -1
-        z[k, :9] = q.ravel()
-    z[:, 9:15] = rng.normal(scale=0.3, size=(n, 6))
+        z[k, contract.R] = q.ravel()
+    z[:, contract.PI1.start:contract.PI2.stop] = rng.normal(scale=0.3, size=(n, 6))
     g = rng.normal(size=(n, 3))
-    z[:, 15:18] = g / np.linalg.norm(g, axis=1)[:, None] * rng.uniform(2.0, 5.0, size=(n, 1))
-    z[:, 18:21] = rng.normal(scale=0.3, size=(n, 3))
+    dist = rng.uniform(2.0, 5.0, size=(n, 1))
+    z[:, contract.GAMMA] = g / np.linalg.norm(g, axis=1)[:, None] * dist
+    z[:, contract.P] = rng.normal(scale=0.3, size=(n, 3))
     return z
 
 
@@ -76,9 +77,9 @@ def test_jacobian_matches_central_differences():
     J = fb.jacobian(z, p, backend="c")
     for k in range(3):
         h = 1e-6
-        fd = np.empty((21, 21))
-        for j in range(21):
-            e = np.zeros(21)
+        fd = np.empty((contract.NSTATE, contract.NSTATE))
+        for j in range(contract.NSTATE):
+            e = np.zeros(contract.NSTATE)
             e[j] = h
             fd[:, j] = (fb.rhs(z[k] + e, p) - fb.rhs(z[k] - e, p)) / (2 * h)
         np.testing.assert_allclose(J[k], fd, atol=1e-7 * max(1.0, np.abs(fd).max()))

@@ -16,8 +16,17 @@ import numpy as np
 import pytest
 from oracles import pysteppers as PS
 
+from f2bp_sym import contract
 from f2bp_sym.runtime.core import cabi, cbuild
 from f2bp_sym.runtime.core import steppers as S
+
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
+PI1_V = contract.output_block("potential", "Pi1_V").slice
+P_I1 = contract.param_block("I1").slice
+P_I1_INV = contract.param_block("I1_inv").slice
+P_I2 = contract.param_block("I2").slice
+P_I2_INV = contract.param_block("I2_inv").slice
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
@@ -423,7 +432,7 @@ def test_dop853_coefficients_match_scipy():
 
 def kepler21(y6):
     """A 6-dim Kepler state [r, v] in the Gamma, P slots of a 21-dim state."""
-    y = np.zeros(21)
+    y = np.zeros(contract.NSTATE)
     y[15:21] = y6
     return y
 
@@ -449,7 +458,7 @@ def test_dop853_collision_keeps_partial_output(lib):
     n = st.stats.nout
     assert 0 < n < t.size
     assert t[n - 1] <= t_hit < t[n]
-    r = np.linalg.norm(y[:, 15:18], axis=1)
+    r = np.linalg.norm(y[:, contract.GAMMA], axis=1)
     assert np.all(r >= min_sep)
     (hit,) = st.take_events()
     assert hit.index == 0 and hit.direction == -1
@@ -457,7 +466,7 @@ def test_dop853_collision_keeps_partial_output(lib):
     t_now, y_now = st.current()
     assert t_now == hit.t == st.stats.t
     np.testing.assert_array_equal(y_now, hit.y)
-    assert abs(np.linalg.norm(y_now[15:18]) - min_sep) < 1e-9
+    assert abs(np.linalg.norm(y_now[contract.GAMMA]) - min_sep) < 1e-9
     # outputs are accurate: radial infall x(t) from the cycloid parametrisation
     eta = np.linspace(0, math.pi * 0.999, 20001)
     tt = (eta + np.sin(eta)) / (2 * math.sqrt(2))
@@ -472,7 +481,7 @@ def test_error_mask_restricts_the_error_norm(lib, method, tol):
     bit; without the mask the fast copy forces many more steps."""
     t = np.linspace(0.0, 3.0, 31)
     y21 = kepler21(kepler_y0(1.0, 0.4, 1.0))
-    osc = np.zeros(21)
+    osc = np.zeros(contract.NSTATE)
     osc[:14] = np.tile([1.0, 0.0], 7)
     y42 = np.concatenate([y21, y21 + osc])
     p = [1.0, 30.0]
@@ -562,8 +571,8 @@ def test_rk4_c_matches_numpy_port_and_collision(lib):
     t = np.linspace(0, 2.0, 41)
 
     def f(y):
-        r3 = np.linalg.norm(y[15:18]) ** 3
-        return np.concatenate([np.zeros(15), y[18:21], -y[15:18] / r3])
+        r3 = np.linalg.norm(y[contract.GAMMA]) ** 3
+        return np.concatenate([np.zeros(15), y[contract.P], -y[contract.GAMMA] / r3])
 
     y0 = kepler21([1.0, 0, 0, 0, 0, 0])
     st = S.Rk4(lib, ptr, [1.0], y0, 0.0, h=1e-3, events=[floor_event(0.05)])
@@ -573,7 +582,7 @@ def test_rk4_c_matches_numpy_port_and_collision(lib):
     assert sc == sp == cabi.EVENT
     assert st.stats.nout == py.stats.nout and st.stats.nsteps == py.stats.nsteps
     assert np.abs(yc - yp).max() < 1e-12
-    assert np.all(np.linalg.norm(yc[:, 15:18], axis=1) >= 0.05)
+    assert np.all(np.linalg.norm(yc[:, contract.GAMMA], axis=1) >= 0.05)
 
 
 # ---- splitting ------------------------------------------------------------------------------
@@ -602,8 +611,8 @@ def mac_state(p):
     d = np.cross([0.0, -0.15, 1.0], G)
     v = math.sqrt(p[0] * (p[1] + p[2]) / np.linalg.norm(G))  # circular speed
     P = m * v * d / np.linalg.norm(d)
-    I1 = p[3:12].reshape(3, 3)
-    I2 = p[12:21].reshape(3, 3)
+    I1 = p[P_I1].reshape(3, 3)
+    I2 = p[P_I2].reshape(3, 3)
     W1 = np.array([0.05, -0.1, 0.15])
     W2 = np.array([-0.15, 0.1, 0.2])
     Pi1 = I1 @ W1 + np.cross(G, P)
@@ -613,19 +622,19 @@ def mac_state(p):
 
 def mac_energy(z, p, lib_pot):
     m = p[1] * p[2] / (p[1] + p[2])
-    J1 = p[21:30].reshape(3, 3)
-    J2 = p[30:39].reshape(3, 3)
-    lam = z[..., 9:12] - np.cross(z[..., 15:18], z[..., 18:21])
-    T = (0.5 * np.einsum("...i,...i", z[..., 18:21], z[..., 18:21]) / m
+    J1 = p[P_I1_INV].reshape(3, 3)
+    J2 = p[P_I2_INV].reshape(3, 3)
+    lam = z[..., contract.PI1] - np.cross(z[..., contract.GAMMA], z[..., contract.P])
+    T = (0.5 * np.einsum("...i,...i", z[..., contract.P], z[..., contract.P]) / m
          + 0.5 * np.einsum("...i,ij,...j", lam, J1, lam)
-         + 0.5 * np.einsum("...i,ij,...j", z[..., 12:15], J2, z[..., 12:15]))
+         + 0.5 * np.einsum("...i,ij,...j", z[..., contract.PI2], J2, z[..., contract.PI2]))
     V = np.array([lib_pot(zz)[0] for zz in np.atleast_2d(z)])
     return T + V
 
 
 def casimir(z):
-    R = z[..., :9].reshape(z.shape[:-1] + (3, 3))
-    tot = z[..., 9:12] + np.einsum("...ij,...j->...i", R, z[..., 12:15])
+    R = z[..., contract.R].reshape(z.shape[:-1] + (3, 3))
+    tot = z[..., contract.PI1] + np.einsum("...ij,...j->...i", R, z[..., contract.PI2])
     return np.einsum("...i,...i", tot, tot)
 
 
@@ -663,16 +672,16 @@ def test_mac_potential_derivatives(lib, mac):
     # {Pi1,V} = -d/de V(exp(-e xi) Gamma, exp(-e xi) R) ... i.e. xi . (torque) identity:
     # d/de V(Q(e)^T Gamma, Q(e)^T R) at e = 0 with Q = exp(e hat(xi)) equals
     # -xi . (Gamma x dV/dGamma + {Pi1,V})
-    R = z[:9].reshape(3, 3)
+    R = z[contract.R].reshape(3, 3)
     for xi in np.eye(3):
         def V_at(e, xi=xi):
             Q = rotation(xi * e) if e != 0 else np.eye(3)
             zz = z.copy()
-            zz[:9] = (Q.T @ R).ravel()
-            zz[15:18] = Q.T @ z[15:18]
+            zz[contract.R] = (Q.T @ R).ravel()
+            zz[contract.GAMMA] = Q.T @ z[contract.GAMMA]
             return mac(zz, p)[0]
         num = (V_at(eps) - V_at(-eps)) / (2 * eps)
-        ana = -xi @ (np.cross(z[15:18], out[1:4]) + out[13:16])
+        ana = -xi @ (np.cross(z[contract.GAMMA], out[DV_DGAMMA]) + out[PI1_V])
         assert abs(num - ana) < 5e-12  # measured <= 1.4e-12 (|ana| 9e-6 .. 1.8e-4)
 
 
@@ -723,7 +732,7 @@ def test_splitting_structure_long_run(lib, mac):
     assert st.stats.nsteps == 100000
     assert st.stats.nfev == 100001  # one potential evaluation per step (cached force)
     z = y[:, :21]
-    R = z[:, :9].reshape(-1, 3, 3)
+    R = z[:, contract.R].reshape(-1, 3, 3)
     orth = np.abs(np.einsum("nki,nkj->nij", R, R) - np.eye(3)).max()
     assert orth < 2e-15, orth
     R1 = y[:, 21:].reshape(-1, 3, 3)
@@ -773,8 +782,8 @@ def test_splitting_reconstructs_R1(lib):
         z = np.ascontiguousarray(yy[:21])
         out = np.empty(21)
         rhs_c(z.ctypes.data, p.ctypes.data, out.ctypes.data)
-        lam = z[9:12] - np.cross(z[15:18], z[18:21])
-        W1 = p[21:30].reshape(3, 3) @ lam
+        lam = z[contract.PI1] - np.cross(z[contract.GAMMA], z[contract.P])
+        W1 = p[P_I1_INV].reshape(3, 3) @ lam
         return np.concatenate([out, np.cross(yy[21:].reshape(3, 3), W1).ravel()])
 
     st = PS.PyDop853(f, np.concatenate([z0, np.eye(3).ravel()]), 0.0, rtol=1e-12, atol=1e-12,
@@ -786,14 +795,14 @@ def test_splitting_reconstructs_R1(lib):
 def test_splitting_collision(lib):
     p = mac_params((0.3, 0.4, 0.5), (0.2, 0.25, 0.33))
     z0 = mac_state(p)
-    z0[18:21] *= 0.05  # almost radial fall
+    z0[contract.P] *= 0.05  # almost radial fall
     t = np.linspace(0, 20, 201)
     st = S.Splitting(lib, fp(lib, "f2bp_test_mac_potential"), p, z0, 0.0, h=0.01,
                      events=[floor_event(1.5)])
     status, y = run(st, t)
     assert status == cabi.EVENT
     assert 0 < st.stats.nout < t.size
-    assert np.all(np.linalg.norm(y[:, 15:18], axis=1) >= 1.5)
+    assert np.all(np.linalg.norm(y[:, contract.GAMMA], axis=1) >= 1.5)
 
 
 # ---- building blocks ------------------------------------------------------------------------

@@ -12,6 +12,14 @@ import numpy as np
 import pytest
 from oracles import newton_euler as ne
 
+from f2bp_sym import contract
+
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
+GAMMADOT = contract.output_block("velocities", "Gammadot").slice
+OMEGA1 = contract.output_block("velocities", "Omega1").slice
+OMEGA2 = contract.output_block("velocities", "Omega2").slice
+
 BLOCKS = {"R": slice(0, 9), "Pi1": slice(9, 12), "Pi2": slice(12, 15),
           "Gamma": slice(15, 18), "P": slice(18, 21)}
 
@@ -104,7 +112,8 @@ def test_oracle_conserves_energy_and_angular_momentum(bodies, oracle_run):
     assert np.max(np.abs(E - E[0])) / abs(E[0]) < 1e-12
     assert np.max(np.linalg.norm(L - L[0], axis=1)) / np.linalg.norm(L[0]) < 1e-12
     # the reduced Casimir |Pi1 + R Pi2|^2 is |L|^2 along the run
-    C = np.array([np.sum((zz[9:12] + zz[0:9].reshape(3, 3) @ zz[12:15]) ** 2) for zz in z])
+    C = np.array([np.sum((zz[contract.PI1] + zz[contract.R].reshape(3, 3) @ zz[contract.PI2]) ** 2)
+                  for zz in z])
     assert np.max(np.abs(C - L[0] @ L[0])) / (L[0] @ L[0]) < 1e-12
 
 
@@ -115,15 +124,16 @@ def test_oracle_coupling_is_visible(bodies, z0, oracle_run):
     sph = ne.Bodies.make(bodies.G, bodies.m1, bodies.m2,
                          np.trace(bodies.I1) / 3 * np.ones(3), np.trace(bodies.I2) / 3 * np.ones(3))
     zs0 = z0.copy()  # same spins Omega_i: Pi_i rebuilt with the spherical inertia
-    Om1 = np.linalg.solve(bodies.I1, z0[9:12] - np.cross(z0[15:18], z0[18:21]))
-    Om2 = np.linalg.solve(bodies.I2, z0[12:15])
-    zs0[9:12] = sph.I1 @ Om1 + np.cross(z0[15:18], z0[18:21])
-    zs0[12:15] = sph.I2 @ Om2
+    Om1 = np.linalg.solve(bodies.I1,
+                          z0[contract.PI1] - np.cross(z0[contract.GAMMA], z0[contract.P]))
+    Om2 = np.linalg.solve(bodies.I2, z0[contract.PI2])
+    zs0[contract.PI1] = sph.I1 @ Om1 + np.cross(z0[contract.GAMMA], z0[contract.P])
+    zs0[contract.PI2] = sph.I2 @ Om2
     _, zs = ne.integrate_reduced(zs0, sph, t, rtol=1e-12, atol=1e-12)
     err = block_errors(zs, z)
     assert min(err.values()) > 1e-3, err
     # and Pi2 (= I2 Omega2) is not merely precessing: torques change body 2's spin magnitude
-    assert np.ptp(np.linalg.norm(z[:, 12:15], axis=1)) > 1e-3
+    assert np.ptp(np.linalg.norm(z[:, contract.PI2], axis=1)) > 1e-3
 
 
 # ------------------------------------------------------------------------------------------------
@@ -204,12 +214,12 @@ def test_package_potential_and_velocities_match_oracle(bodies):
         # first integrals and V are frame independent; dV/dGamma = R1^T dV/dr
         F = R1.T @ ne.force(r, R1, R2, bodies)
         assert abs(pot[0] - V) < 1e-14 * abs(V)
-        np.testing.assert_allclose(pot[1:4], -F, rtol=0, atol=1e-13 * np.linalg.norm(F))
+        np.testing.assert_allclose(pot[DV_DGAMMA], -F, rtol=0, atol=1e-13 * np.linalg.norm(F))
         w1, w2 = ne.spatial_omegas(R1, R2, L1, L2, bodies)
         vel = np.asarray(f2.velocities(row_z, p))
         Om1, Om2 = R1.T @ w1, R2.T @ w2
         Gdot = R1.T @ (pm / bodies.m - np.cross(w1, r))
-        for got, want in ((vel[0:3], Om1), (vel[3:6], Om2), (vel[6:9], Gdot)):
+        for got, want in ((vel[OMEGA1], Om1), (vel[OMEGA2], Om2), (vel[GAMMADOT], Gdot)):
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * np.linalg.norm(want))
 
 

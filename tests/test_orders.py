@@ -15,7 +15,13 @@ import numpy as np
 import pytest
 
 import f2bp_sym as fb
+from f2bp_sym import contract
 from f2bp_sym.runtime.bodies import exact_potential as ep
+
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
+DV_DR = contract.output_block("potential", "dV_dR").slice
+PI2_V = contract.output_block("potential", "Pi2_V").slice
 
 ROOT = Path(__file__).resolve().parents[1]
 ORDERS = tuple(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["f2bp-sym"]["orders"])
@@ -54,11 +60,11 @@ def _states(n: int, seed: int, dist: tuple[float, float] = (3.0, 6.0)) -> np.nda
     rng = np.random.default_rng(seed)
     z = np.empty((n, 21))
     for k in range(n):
-        z[k, :9] = _rotation(rng).ravel()
-    z[:, 9:15] = rng.normal(scale=0.5, size=(n, 6))
+        z[k, contract.R] = _rotation(rng).ravel()
+    z[:, contract.PI1.start:contract.PI2.stop] = rng.normal(scale=0.5, size=(n, 6))
     g = rng.normal(size=(n, 3))
-    z[:, 15:18] = g / np.linalg.norm(g, axis=1)[:, None] * rng.uniform(*dist, size=(n, 1))
-    z[:, 18:21] = rng.normal(scale=0.5, size=(n, 3))
+    z[:, contract.GAMMA] = g / np.linalg.norm(g, axis=1)[:, None] * rng.uniform(*dist, size=(n, 1))
+    z[:, contract.P] = rng.normal(scale=0.5, size=(n, 3))
     return z
 
 
@@ -95,9 +101,9 @@ def test_jacobian_matches_central_differences(order):
     J = fb.jacobian(z, p, backend="c")
     h = 1e-6
     for k in range(2):
-        fd = np.empty((21, 21))
-        for j in range(21):
-            e = np.zeros(21)
+        fd = np.empty((contract.NSTATE, contract.NSTATE))
+        for j in range(contract.NSTATE):
+            e = np.zeros(contract.NSTATE)
             e[j] = h
             fd[:, j] = (fb.rhs(z[k] + e, p) - fb.rhs(z[k] - e, p)) / (2 * h)
         np.testing.assert_allclose(J[k], fd, atol=1e-7 * max(1.0, np.abs(fd).max()))
@@ -114,11 +120,14 @@ def test_partials_match_finite_differences_of_V(order):
     z = _states(1, seed=7 + order)[0]
     pot = fb.potential(z, p)
     h = 1e-5
-    for k, slot in enumerate(list(range(15, 18)) + list(range(9))):
-        e = np.zeros(21)
+    slots = list(range(contract.GAMMA.start, contract.GAMMA.stop))
+    slots += list(range(contract.R.start, contract.R.stop))
+    for k, slot in enumerate(slots):
+        e = np.zeros(contract.NSTATE)
         e[slot] = h
         fd = (fb.potential(z + e, p)[0] - fb.potential(z - e, p)[0]) / (2 * h)
-        assert abs(pot[1 + k] - fd) <= 1e-8 * np.abs(pot[1:13]).max(), (order, slot)
+        scale = np.abs(pot[DV_DGAMMA.start:DV_DR.stop]).max()
+        assert abs(pot[DV_DGAMMA.start + k] - fd) <= 1e-8 * scale, (order, slot)
 
 
 def _exact(Gamma: np.ndarray, R: np.ndarray):
@@ -134,15 +143,15 @@ def test_generated_potential_converges_to_the_pairwise_sum():
     u = rng.normal(size=3)
     Gamma = 4.0 * u / np.linalg.norm(u)
     ex = _exact(Gamma, R)
-    z = np.zeros(21)
-    z[:9] = R.ravel()
-    z[15:18] = Gamma
+    z = np.zeros(contract.NSTATE)
+    z[contract.R] = R.ravel()
+    z[contract.GAMMA] = Gamma
     eV, eF, eT = [], [], []
     for order in ORDERS:
         pot = fb.potential(z, _params(order))
         eV.append(abs(pot[0] - ex.V) / abs(ex.V))
-        eF.append(np.linalg.norm(pot[1:4] - ex.dV_dGamma) / np.linalg.norm(ex.dV_dGamma))
-        tq = pot[16:19]  # {Pi2, V}: torque on body 2 in its frame
+        eF.append(np.linalg.norm(pot[DV_DGAMMA] - ex.dV_dGamma) / np.linalg.norm(ex.dV_dGamma))
+        tq = pot[PI2_V]  # {Pi2, V}: torque on body 2 in its frame
         eT.append(np.linalg.norm(tq - ex.torque2) / np.linalg.norm(ex.torque2))
     # two orders up, the error must have dropped (odd/even steps can stall individually)
     for k in range(len(ORDERS) - 2):
@@ -161,10 +170,10 @@ def test_torque_on_body2_from_rhs_matches_rotations_of_exact_V():
     rng = np.random.default_rng(9)
     R = _rotation(rng)
     Gamma = np.array([3.0, -2.5, 1.5])
-    z = np.zeros(21)
-    z[:9] = R.ravel()
-    z[15:18] = Gamma
-    tq = fb.potential(z, _params(order))[16:19]
+    z = np.zeros(contract.NSTATE)
+    z[contract.R] = R.ravel()
+    z[contract.GAMMA] = Gamma
+    tq = fb.potential(z, _params(order))[PI2_V]
     h = 1e-5
     ref = np.zeros(3)
     for k in range(3):
@@ -179,17 +188,17 @@ def test_torque_on_body2_from_rhs_matches_rotations_of_exact_V():
 @pytest.mark.parametrize("order", [3, 4, 6])
 def test_energy_and_casimir_conserved_along_integration(order):
     p = _params(order)
-    z0 = np.zeros(21)
-    z0[:9] = _rotation(np.random.default_rng(3)).ravel()
-    z0[9:12] = [0.05, -0.02, 0.4]
-    z0[12:15] = [0.01, 0.02, 0.1]
+    z0 = np.zeros(contract.NSTATE)
+    z0[contract.R] = _rotation(np.random.default_rng(3)).ravel()
+    z0[contract.PI1] = [0.05, -0.02, 0.4]
+    z0[contract.PI2] = [0.01, 0.02, 0.1]
     r = 4.0
-    z0[15:18] = [r, 0.0, 0.0]
+    z0[contract.GAMMA] = [r, 0.0, 0.0]
     m = p.m
     v = np.sqrt(p.G * (p.m1 + p.m2) / r)
-    z0[18:21] = [0.0, m * v, 0.0]
+    z0[contract.P] = [0.0, m * v, 0.0]
     # body-1 spin correction: Pi1 includes Gamma x P
-    z0[9:12] += np.cross(z0[15:18], z0[18:21])
+    z0[contract.PI1] += np.cross(z0[contract.GAMMA], z0[contract.P])
     T = 2 * np.pi * np.sqrt(r**3 / (p.G * (p.m1 + p.m2)))
     sol = fb.simulate(z0, p, np.linspace(0.0, 5 * T, 51), method="dop853", rtol=1e-12,
                       atol=1e-12)
@@ -201,14 +210,14 @@ def test_energy_and_casimir_conserved_along_integration(order):
 def test_order_selects_different_dynamics():
     """Orders 2 and 6 give different trajectories for close bodies, and order-N results
     converge: |z_6 - z_5| < |z_4 - z_2| over one orbit at |Gamma| = 3."""
-    z0 = np.zeros(21)
-    z0[:9] = np.eye(3).ravel()
+    z0 = np.zeros(contract.NSTATE)
+    z0[contract.R] = np.eye(3).ravel()
     r = 3.0
-    z0[15:18] = [r, 0.0, 0.0]
+    z0[contract.GAMMA] = [r, 0.0, 0.0]
     p2 = _params(2)
     v = np.sqrt(p2.G * (p2.m1 + p2.m2) / r)
-    z0[18:21] = [0.0, p2.m * v, 0.0]
-    z0[9:12] = np.cross(z0[15:18], z0[18:21])
+    z0[contract.P] = [0.0, p2.m * v, 0.0]
+    z0[contract.PI1] = np.cross(z0[contract.GAMMA], z0[contract.P])
     T = 2 * np.pi * np.sqrt(r**3 / (p2.G * (p2.m1 + p2.m2)))
     t = np.linspace(0.0, T, 11)
     fin = {}

@@ -17,12 +17,16 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from f2bp_sym import contract
 from f2bp_sym.definitions import state as s
 from f2bp_sym.definitions.algebra import norm_to_sqrt
 from f2bp_sym.derivation.potential import mutual_potential as series_potential
 from f2bp_sym.derivation.system import bodies
 from f2bp_sym.runtime.bodies import exact_potential as ep
 from f2bp_sym.runtime.bodies.shapes import inertia_integrals
+
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
 
 ORDERS = (2, 3, 4)
 
@@ -53,7 +57,7 @@ def _evaluate(order: int, T1, T2, Gamma, R, G: float = 1.0) -> tuple[float, np.n
     for T in (T1, T2):
         vals += list(T.vector(order))
     out = _series(order)(*[float(v) for v in vals])
-    return float(out[0]), np.array([float(x) for x in out[1:4]])
+    return float(out[0]), np.array([float(x) for x in out[DV_DGAMMA]])
 
 
 def _hat(w) -> np.ndarray:

@@ -21,11 +21,21 @@ import pytest
 from test_integrators import TEST_C, casimir, mac_params, mac_state, rotation
 
 import f2bp_sym
-from f2bp_sym import METHODS, F2BPInputError, Params, simulate
+from f2bp_sym import METHODS, F2BPInputError, Params, contract, simulate
 from f2bp_sym.runtime.core import backends as B
 from f2bp_sym.runtime.core import cabi, cbuild, steppers
 from f2bp_sym.runtime.core.params import integral_indices, nparams
 from f2bp_sym.runtime.core.solution import Solution, inertial_attitudes, inertial_positions
+
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
+OMEGA2 = contract.output_block("velocities", "Omega2").slice
+PI1_V = contract.output_block("potential", "Pi1_V").slice
+PI2_V = contract.output_block("potential", "Pi2_V").slice
+P_I1 = contract.param_block("I1").slice
+P_I1_INV = contract.param_block("I1_inv").slice
+P_I2 = contract.param_block("I2").slice
+P_I2_INV = contract.param_block("I2_inv").slice
 
 HAS_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 
@@ -52,17 +62,17 @@ def test_params_vector_layout():
     v = p.vector
     assert v.shape == (nparams(2),) == (39,)
     assert v[0] == 2.0 and v[1] == 3.0 and v[2] == 1.5
-    np.testing.assert_array_equal(v[3:12].reshape(3, 3), np.diag([1.0, 2.0, 2.5]))
-    np.testing.assert_array_equal(v[12:21].reshape(3, 3), np.diag([0.5, 0.6, 0.7]))
-    np.testing.assert_array_equal(v[21:30].reshape(3, 3), np.diag([1.0, 0.5, 0.4]))
-    np.testing.assert_allclose(v[30:39].reshape(3, 3) @ v[12:21].reshape(3, 3), np.eye(3),
+    np.testing.assert_array_equal(v[P_I1].reshape(3, 3), np.diag([1.0, 2.0, 2.5]))
+    np.testing.assert_array_equal(v[P_I2].reshape(3, 3), np.diag([0.5, 0.6, 0.7]))
+    np.testing.assert_array_equal(v[P_I1_INV].reshape(3, 3), np.diag([1.0, 0.5, 0.4]))
+    np.testing.assert_allclose(v[P_I2_INV].reshape(3, 3) @ v[P_I2].reshape(3, 3), np.eye(3),
                                atol=1e-15)
     assert p.m == pytest.approx(1.0)
     assert not v.flags.writeable
     full = rotation([0.3, 0.2, 0.1]) @ np.diag([1.0, 2.0, 2.5]) @ rotation([0.3, 0.2, 0.1]).T
     q = Params(G=1, m1=1, m2=1, I1=full, I2=(1, 1, 1))
-    np.testing.assert_array_equal(q.vector[3:12].reshape(3, 3), 0.5 * (full + full.T))
-    np.testing.assert_allclose(q.vector[21:30].reshape(3, 3) @ full, np.eye(3), atol=1e-14)
+    np.testing.assert_array_equal(q.vector[P_I1].reshape(3, 3), 0.5 * (full + full.T))
+    np.testing.assert_allclose(q.vector[P_I1_INV].reshape(3, 3) @ full, np.eye(3), atol=1e-14)
 
 
 def test_params_higher_order_integrals():
@@ -200,11 +210,11 @@ void f2bp_o99_rhs_attitude(const double *y, const double *p, double *out);
 def _mac_energy_np(z, p, pot):
     z = np.atleast_2d(z)
     m = p[1] * p[2] / (p[1] + p[2])
-    lam = z[:, 9:12] - np.cross(z[:, 15:18], z[:, 18:21])
-    J1, J2 = p[21:30].reshape(3, 3), p[30:39].reshape(3, 3)
-    T = (0.5 * np.sum(z[:, 18:21] ** 2, axis=1) / m
+    lam = z[:, contract.PI1] - np.cross(z[:, contract.GAMMA], z[:, contract.P])
+    J1, J2 = p[P_I1_INV].reshape(3, 3), p[P_I2_INV].reshape(3, 3)
+    T = (0.5 * np.sum(z[:, contract.P] ** 2, axis=1) / m
          + 0.5 * np.einsum("ni,ij,nj->n", lam, J1, lam)
-         + 0.5 * np.einsum("ni,ij,nj->n", z[:, 12:15], J2, z[:, 12:15]))
+         + 0.5 * np.einsum("ni,ij,nj->n", z[:, contract.PI2], J2, z[:, contract.PI2]))
     return T + np.array([pot(zz)[0] for zz in z])
 
 
@@ -337,12 +347,12 @@ def test_simulate_rejects_non_orthogonal_R(problem):
     z0, p = problem
     z = z0.copy()
     z[0] += 1e-7
-    R = z[:9].reshape(3, 3)
+    R = z[contract.R].reshape(3, 3)
     dev = np.abs(R.T @ R - np.eye(3)).max()
     with pytest.raises(F2BPInputError, match=rf"z0\[0:9\] \(R\).*max \|R\^T R - I\| = {dev:.3e}"):
         simulate(z, p, [0.0, 1.0])
     z = z0.copy()
-    z[:9] = (-z0[:9].reshape(3, 3)).ravel()  # orthogonal, det = -1
+    z[contract.R] = (-z0[contract.R].reshape(3, 3)).ravel()  # orthogonal, det = -1
     with pytest.raises(F2BPInputError, match="not a rotation"):
         simulate(z, p, [0.0, 1.0])
     z = z0.copy()
@@ -414,14 +424,14 @@ def test_simulate_reconstruct(standin, problem):
     params = Params(G=p[0], m1=p[1], m2=p[2], I1=I1_TEST, I2=I2_TEST)
     r1, r2 = inertial_positions(a.R1, a.z, params)
     np.testing.assert_allclose(params.m1 * r1 + params.m2 * r2, 0.0, atol=1e-14)
-    np.testing.assert_allclose(r2 - r1, np.einsum("nij,nj->ni", a.R1, a.z[:, 15:18]))
+    np.testing.assert_allclose(r2 - r1, np.einsum("nij,nj->ni", a.R1, a.z[:, contract.GAMMA]))
     _, R2 = inertial_attitudes(a.R1, a.z)
     assert R2.shape == (7, 3, 3)
     # the total angular momentum R1 (Pi1 + R Pi2) is fixed in the inertial frame
     for sol in (a, b):
-        R = sol.z[:, :9].reshape(-1, 3, 3)
+        R = sol.z[:, contract.R].reshape(-1, 3, 3)
         L = np.einsum("nij,nj->ni", sol.R1,
-                      sol.z[:, 9:12] + np.einsum("nij,nj->ni", R, sol.z[:, 12:15]))
+                      sol.z[:, contract.PI1] + np.einsum("nij,nj->ni", R, sol.z[:, contract.PI2]))
         assert np.abs(L - L[0]).max() < 1e-10
 
 
@@ -444,13 +454,13 @@ def test_simulate_numpy_backend_matches_c(standin, problem):
 def test_simulate_collision_keeps_partial_output(standin, problem, method, h):
     z0, p = problem
     z0 = z0.copy()
-    z0[18:21] *= 0.05  # nearly radial fall
+    z0[contract.P] *= 0.05  # nearly radial fall
     t = np.linspace(0, 30, 301)
     tol = {} if h else dict(rtol=1e-10, atol=1e-10)  # fixed-step methods take h only
     sol = simulate(z0, p, t, method=method, h=h, min_separation=1.5, **tol)
     assert sol.status == "collision", sol.message
     assert 0 < sol.t.size < t.size and sol.z.shape == (sol.t.size, 21)
-    assert np.all(np.linalg.norm(sol.z[:, 15:18], axis=1) >= 1.5)
+    assert np.all(np.linalg.norm(sol.z[:, contract.GAMMA], axis=1) >= 1.5)
     assert sol.t[-1] <= sol.t_reached < t[sol.t.size]
     assert "min_separation" in sol.message
     np.testing.assert_array_equal(sol.t, t[: sol.t.size])
@@ -590,18 +600,18 @@ def test_generated_potential_consistent_with_rhs():
     and {Pi1,V} + R {Pi2,V} = 0 (the Casimir); dV/dGamma by central differences."""
     z, p = _triaxial()
     z0 = z.copy()
-    z0[9:15] = 0.0
-    z0[18:21] = 0.0
+    z0[contract.PI1.start:contract.PI2.stop] = 0.0
+    z0[contract.P] = 0.0
     dz = f2bp_sym.rhs(z0, p)
     pot = f2bp_sym.potential(z0, p)
     scale = np.abs(pot[1:]).max()
     # measured: 1.0e-17 * scale (the same expressions, rounded differently); bound 2e-16
-    np.testing.assert_allclose(dz[9:12], pot[13:16], rtol=0, atol=2e-16 * scale)
-    np.testing.assert_allclose(dz[12:15], pot[16:19], rtol=0, atol=2e-16 * scale)
-    np.testing.assert_allclose(dz[18:21], -pot[1:4], rtol=0, atol=2e-16 * scale)
-    R = z[:9].reshape(3, 3)
+    np.testing.assert_allclose(dz[contract.PI1], pot[PI1_V], rtol=0, atol=2e-16 * scale)
+    np.testing.assert_allclose(dz[contract.PI2], pot[PI2_V], rtol=0, atol=2e-16 * scale)
+    np.testing.assert_allclose(dz[contract.P], -pot[DV_DGAMMA], rtol=0, atol=2e-16 * scale)
+    R = z[contract.R].reshape(3, 3)
     # measured: 3.8e-18 * scale
-    np.testing.assert_allclose(pot[13:16] + R @ pot[16:19], 0.0, atol=1e-16 * scale)
+    np.testing.assert_allclose(pot[PI1_V] + R @ pot[PI2_V], 0.0, atol=1e-16 * scale)
     eps = 1e-6
     for i in range(3):
         zp, zm = z.copy(), z.copy()
@@ -644,9 +654,9 @@ def test_generated_splitting_structure():
 def test_generated_velocities_and_attitude():
     z, p = _triaxial()
     w = f2bp_sym.velocities(z, p)
-    lam = z[9:12] - np.cross(z[15:18], z[18:21])
+    lam = z[contract.PI1] - np.cross(z[contract.GAMMA], z[contract.P])
     np.testing.assert_allclose(w[:3], np.linalg.solve(p.I1, lam), rtol=1e-13)
-    np.testing.assert_allclose(w[3:6], np.linalg.solve(p.I2, z[12:15]), rtol=1e-13)
+    np.testing.assert_allclose(w[OMEGA2], np.linalg.solve(p.I2, z[contract.PI2]), rtol=1e-13)
     t = np.linspace(0, 5, 6)
     a = simulate(z, p, t, reconstruct=True)
     b = simulate(z, p, t, method="splitting", h=0.002, splitting_order=4, reconstruct=True)
@@ -673,7 +683,7 @@ def test_simulate_vector_atol(standin, problem):
     br = simulate(z0, p, t, rtol=1e-10, atol=np.full(21, 1e-10), reconstruct=True)
     np.testing.assert_array_equal(ar.R1, br.R1)
     loose = np.full(21, 1e-10)
-    loose[9:15] = 1.0  # angular momenta barely controlled by atol
+    loose[contract.PI1.start:contract.PI2.stop] = 1.0  # angular momenta barely controlled by atol
     c = simulate(z0, p, t, rtol=1e-10, atol=loose)
     assert c.nsteps <= a.nsteps
     n = simulate(z0, p, t, rtol=1e-10, atol=loose, backend="numpy")
@@ -743,7 +753,7 @@ def test_scalar_fast_path_bitwise_equals_batch():
         assert type(fn(z, p)) is (np.float64 if name in ("energy", "casimir") else np.ndarray)
     out = f2bp_sym.rhs(z, p)
     assert out.dtype == np.float64 and out.flags.writeable and out.flags.c_contiguous
-    assert f2bp_sym.jacobian(z, p).shape == (21, 21)
+    assert f2bp_sym.jacobian(z, p).shape == (contract.NSTATE, contract.NSTATE)
     out[:] = 0.0  # results are fresh arrays: the next call is not affected
     assert np.array_equal(f2bp_sym.rhs(z, p), f2bp_sym.rhs(zs[:1] * 0 + z, p)[0])
 

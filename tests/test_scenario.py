@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from f2bp_sym import contract
 from f2bp_sym.contract import integral_indices
 from f2bp_sym.runtime.app.scenario import (
     G_SI,
@@ -26,6 +27,11 @@ from f2bp_sym.runtime.app.scenario import (
 from f2bp_sym.runtime.bodies.mesh import shipped_shape_path
 from f2bp_sym.runtime.bodies.shapes import ellipsoid_integrals
 from f2bp_sym.runtime.core.errors import F2BPInputError
+
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
+P_I1 = contract.param_block("I1").slice
+P_I2 = contract.param_block("I2").slice
 
 BODIES = """
 [body1]
@@ -66,7 +72,8 @@ def test_state_layout_and_momenta():
     s = scen(BODIES, ORBIT_CIRC, TIME)
     z = s.z0
     assert z.shape == (21,)
-    R, Pi1, Pi2, Gam, P = z[0:9].reshape(3, 3), z[9:12], z[12:15], z[15:18], z[18:21]
+    R = z[contract.R].reshape(3, 3)
+    Pi1, Pi2, Gam, P = z[contract.PI1], z[contract.PI2], z[contract.GAMMA], z[contract.P]
     np.testing.assert_allclose(R, np.eye(3))
     np.testing.assert_allclose(Gam, [1200.0, 0, 0])
     m = 5.0e11 * 4.0e9 / (5.0e11 + 4.0e9)
@@ -179,7 +186,7 @@ def test_ellipsoid_integrals_used_by_scenarios():
 @pytest.mark.parametrize("extra", ["", "inclination_deg = 30.0\nraan_deg = 50.0\nphase_deg = 70.0"])
 def test_circular_orbit_spheres(extra):
     s = scen(BODIES, ORBIT_CIRC + extra, TIME)
-    Gam, P = s.z0[15:18], s.z0[18:21]
+    Gam, P = s.z0[contract.GAMMA], s.z0[contract.P]
     assert np.linalg.norm(Gam) == pytest.approx(1200.0)
     assert abs(Gam @ P) <= 1e-12 * np.linalg.norm(Gam) * np.linalg.norm(P)
     v = math.sqrt(G_SI * (5.0e11 + 4.0e9) / 1200.0)
@@ -208,7 +215,7 @@ def test_circular_orbit_order2_speed():
     locked = true
     """
     s = scen(body, ORBIT_CIRC + 'phase_deg = 20.0\nspeed = "order2"', TIME)
-    Gam, P, R = s.z0[15:18], s.z0[18:21], s.z0[0:9].reshape(3, 3)
+    Gam, P, R = s.z0[contract.GAMMA], s.z0[contract.P], s.z0[contract.R].reshape(3, 3)
     r = np.linalg.norm(Gam)
     u = Gam / r
     m1, m2 = 5.0e11, 4.0e9
@@ -243,8 +250,8 @@ def test_circular_speed_matches_generated_potential():
              .replace("radius = 75.0", "semi_axes = [90.0, 70.0, 55.0]"),
              ORBIT_CIRC + 'speed = "order2"\nphase_deg = 30.0', TIME)
     out = np.asarray(potential(s.z0, s.params(), backend="numpy"))
-    dVdG = out[1:4]
-    Gam = s.z0[15:18]
+    dVdG = out[DV_DGAMMA]
+    Gam = s.z0[contract.GAMMA]
     r = np.linalg.norm(Gam)
     v = np.linalg.norm(s.velocity)
     # the attraction -dV/dGamma points to body 1 (-u); its size is the centripetal force
@@ -259,7 +266,7 @@ def test_circular_speed_matches_generated_potential():
 def test_keplerian_round_trip(el):
     orbit = "[orbit]\ntype = \"keplerian\"\n" + "\n".join(f"{k} = {v}" for k, v in el.items())
     s = scen(BODIES, orbit, TIME)
-    Gam, v = s.z0[15:18], s.z0[18:21] / s.m
+    Gam, v = s.z0[contract.GAMMA], s.z0[contract.P] / s.m
     mu = G_SI * (5.0e11 + 4.0e9)
     # independent checks: vis-viva and |h| = sqrt(mu p)
     r = np.linalg.norm(Gam)
@@ -292,15 +299,15 @@ def test_state_orbit_velocity_frames():
     velocity = [0.01, 0.15, 0.02]
     """
     s_in = scen(body, orbit, TIME)
-    np.testing.assert_allclose(s_in.z0[18:21], s_in.m * np.array([0.01, 0.15, 0.02]))
+    np.testing.assert_allclose(s_in.z0[contract.P], s_in.m * np.array([0.01, 0.15, 0.02]))
     s_rot = scen(body, orbit + 'velocity_frame = "body1"', "[time]\nduration = 100.0")
     assert s_rot.period is None  # unbound: the frame velocity adds Omega1 x Gamma ~ 0.7 m/s
     w1 = np.array([1.0e-5, 2.0e-5, 7.0e-4])
     Gam = np.array([1000.0, 200.0, -50.0])
     expect = s_rot.m * (np.array([0.01, 0.15, 0.02]) + np.cross(w1, Gam))
-    np.testing.assert_allclose(s_rot.z0[18:21], expect, rtol=1e-14)
+    np.testing.assert_allclose(s_rot.z0[contract.P], expect, rtol=1e-14)
     Pi1 = s_rot.body1.inertia @ w1 + np.cross(Gam, expect)
-    np.testing.assert_allclose(s_rot.z0[9:12], Pi1, rtol=1e-13)
+    np.testing.assert_allclose(s_rot.z0[contract.PI1], Pi1, rtol=1e-13)
 
 
 # ------------------------------------------------------------------------------ attitudes
@@ -328,7 +335,7 @@ def test_rotation_conventions():
 ])
 def test_attitude_options_give_rotations(att):
     s = scen(BODIES, "[attitude]\n" + att, ORBIT_CIRC, TIME)
-    R = s.z0[0:9].reshape(3, 3)
+    R = s.z0[contract.R].reshape(3, 3)
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-15)
     assert np.linalg.det(R) == pytest.approx(1.0)
     if att.startswith("quaternion"):
@@ -341,8 +348,8 @@ def test_locked_attitude_and_synchronous_spin():
     body = BODIES.replace("spin = [0.0, 0.0, 0.0]", 'spin = "synchronous"')
     orbit = ORBIT_CIRC + "inclination_deg = 20.0\nphase_deg = 35.0"
     s = scen(body, "[attitude]\nlocked = true", orbit, TIME)
-    R = s.z0[0:9].reshape(3, 3)
-    Gam, P = s.z0[15:18], s.z0[18:21]
+    R = s.z0[contract.R].reshape(3, 3)
+    Gam, P = s.z0[contract.GAMMA], s.z0[contract.P]
     h = np.cross(Gam, P)
     np.testing.assert_allclose(R[:, 0], -Gam / np.linalg.norm(Gam), atol=1e-15)
     np.testing.assert_allclose(R[:, 2], h / np.linalg.norm(h), atol=1e-15)
@@ -350,10 +357,10 @@ def test_locked_attitude_and_synchronous_spin():
     n = np.linalg.norm(s.velocity) / 1200.0
     np.testing.assert_allclose(R @ s.body2.omega, n * h / np.linalg.norm(h), rtol=1e-12,
                                atol=1e-15 * n)
-    np.testing.assert_allclose(s.z0[12:15], s.body2.inertia @ s.body2.omega)
+    np.testing.assert_allclose(s.z0[contract.PI2], s.body2.inertia @ s.body2.omega)
     # offset: rotated about the normal by offset_deg
     s2 = scen(body, "[attitude]\nlocked = true\noffset_deg = 10.0", orbit, TIME)
-    R2 = s2.z0[0:9].reshape(3, 3)
+    R2 = s2.z0[contract.R].reshape(3, 3)
     assert math.degrees(math.acos(R2[:, 0] @ R[:, 0])) == pytest.approx(10.0)
     np.testing.assert_allclose(R2[:, 2], R[:, 2], atol=1e-15)
 
@@ -374,7 +381,7 @@ def test_units_km_equivalent_to_m():
           .replace("radius = 75.0", "radius = 0.075") + '[units]\nlength = "km"\n')
     s_km = scen(km, ORBIT_CIRC.replace("1200.0", "1.2"), TIME)
     assert s_km.G == pytest.approx(G_SI * 1e-9)
-    np.testing.assert_allclose(s_km.z0[15:18] * 1e3, s_m.z0[15:18], rtol=1e-14)
+    np.testing.assert_allclose(s_km.z0[contract.GAMMA] * 1e3, s_m.z0[contract.GAMMA], rtol=1e-14)
     np.testing.assert_allclose(s_km.velocity * 1e3, s_m.velocity, rtol=1e-13)
     assert s_km.period == pytest.approx(s_m.period, rel=1e-13)
     np.testing.assert_allclose(s_km.body1.inertia * 1e6, s_m.body1.inertia, rtol=1e-13)
@@ -473,14 +480,14 @@ def test_atol_forms():
     a = s.simulate_kwargs()["atol"]
     z = s.z0
     assert a.shape == (21,)
-    np.testing.assert_allclose(a[0:9], 1e-10)
-    np.testing.assert_allclose(a[9:12], 1e-10 * np.linalg.norm(z[9:12]))
-    np.testing.assert_allclose(a[15:18], 1e-10 * 1200.0)
-    np.testing.assert_allclose(a[18:21], 1e-10 * np.linalg.norm(z[18:21]))
+    np.testing.assert_allclose(a[contract.R], 1e-10)
+    np.testing.assert_allclose(a[contract.PI1], 1e-10 * np.linalg.norm(z[contract.PI1]))
+    np.testing.assert_allclose(a[contract.GAMMA], 1e-10 * 1200.0)
+    np.testing.assert_allclose(a[contract.P], 1e-10 * np.linalg.norm(z[contract.P]))
     # Pi2 = 0 here (body 2 not spinning): its scale is tr(I2)/3 times the orbital rate
     n = np.linalg.norm(s.velocity) / 1200.0
-    np.testing.assert_allclose(a[12:15], 1e-10 * np.trace(s.body2.inertia) / 3 * n)
-    vals = [float(k + 1) for k in range(21)]
+    np.testing.assert_allclose(a[contract.PI2], 1e-10 * np.trace(s.body2.inertia) / 3 * n)
+    vals = [float(k + 1) for k in range(contract.NSTATE)]
     s = scen(BODIES, ORBIT_CIRC, TIME, f"[integrator]\natol = {vals}")
     np.testing.assert_allclose(s.simulate_kwargs()["atol"], vals)
     with pytest.raises(F2BPInputError, match=r"integrator\.atol"):
@@ -546,8 +553,8 @@ def test_build_with_params():
     assert z0.shape == (21,)
     vec = np.asarray(p.vector)
     assert vec[0] == pytest.approx(s.G) and vec[1] == pytest.approx(s.body1.mass)
-    np.testing.assert_allclose(vec[3:12].reshape(3, 3), s.body1.inertia)
-    np.testing.assert_allclose(vec[12:21].reshape(3, 3), s.body2.inertia)
+    np.testing.assert_allclose(vec[P_I1].reshape(3, 3), s.body1.inertia)
+    np.testing.assert_allclose(vec[P_I2].reshape(3, 3), s.body2.inertia)
     assert kw["method"] == "dop853" and kw["rtol"] == 1e-12
     # the bounding radii (largest semi-axes) travel with the parameters, for the expansion
     # warning of the Integrator (not in the parameter vector)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from oracles import newton_euler as ne
 
+from f2bp_sym import contract
 from f2bp_sym.runtime.core import backends
 from f2bp_sym.runtime.core.integrator import simulate
 from f2bp_sym.runtime.core.params import Params
@@ -70,11 +71,11 @@ def test_kepler_spheres_series_are_analytic(kepler):
     # Omega1, Omega2 constant (torque-free spheres); Gammadot = P/m - Omega1 x Gamma
     np.testing.assert_allclose(sol.omega1, np.broadcast_to(W1, sol.omega1.shape), atol=1e-12)
     np.testing.assert_allclose(sol.omega2, np.broadcast_to(W2, sol.omega2.shape), atol=1e-12)
-    Gam, P = sol.z[:, 15:18], sol.z[:, 18:21]
+    Gam, P = sol.z[:, contract.GAMMA], sol.z[:, contract.P]
     np.testing.assert_allclose(sol.gammadot, P / m - np.cross(W1, Gam), atol=1e-10)
     # Casimir: |Pi1 + R Pi2|^2 = |R1^T L|^2, L the conserved total angular momentum; at t0
     # (R = R1 = Id) L = Gamma x P + I1 W1 + I2 W2
-    h = np.cross(z0[15:18], z0[18:21])
+    h = np.cross(z0[contract.GAMMA], z0[contract.P])
     L0 = h + i1 * W1 + i2 * W2
     np.testing.assert_allclose(sol.casimir, L0 @ L0, rtol=1e-12)
     # relative errors and diagnostics from them
@@ -129,7 +130,7 @@ def test_attitudes_and_positions_match_the_inertial_oracle(oracle_run):
     np.testing.assert_allclose(r2, b.m1 / M * r_o, atol=1e-9)
     # the comparison can fail: body 2's attitude composed the wrong way round (R R1 instead of
     # R1 R) is far from the oracle on this run
-    R = sol.z[:, :9].reshape(-1, 3, 3)
+    R = sol.z[:, contract.R].reshape(-1, 3, 3)
     assert np.max(np.abs(R @ sol.R1 - R2_o)) > 0.1
 
 

@@ -40,6 +40,7 @@ __all__ = [
     "PARAM_FIXED",
     "PI1",
     "PI2",
+    "POTENTIAL_BLOCKS",
     "R",
     "R1",
     "R_IMP",
@@ -55,6 +56,7 @@ __all__ = [
     "integral_offsets",
     "n_integrals",
     "nparams",
+    "output_block",
     "param_block",
 ]
 
@@ -243,6 +245,34 @@ FUNCTIONS: dict[str, Function] = {
 VELOCITY_BLOCKS: tuple[Block, ...] = _blocks(
     (("Omega1", (3,)), ("Omega2", (3,)), ("Gammadot", (3,)))
 )
+
+#: blocks of the ``potential`` output: the potential, its gradient in Gamma, its derivative in R
+#: (row-major) and the brackets {Pi1, V}, {Pi2, V} (the potential torques in body-1 and body-2 axes)
+POTENTIAL_BLOCKS: tuple[Block, ...] = _blocks(
+    (("V", ()), ("dV_dGamma", (3,)), ("dV_dR", (3, 3)), ("Pi1_V", (3,)), ("Pi2_V", (3,)))
+)
+_OUTPUT_BLOCKS = {
+    "potential": {b.name: b for b in POTENTIAL_BLOCKS},
+    "velocities": {b.name: b for b in VELOCITY_BLOCKS},
+}
+
+
+def output_block(function: str, name: str) -> Block:
+    """The block called ``name`` of the output of the generated ``function`` (``"potential"``:
+    ``"V"``, ``"dV_dGamma"``, ``"dV_dR"``, ``"Pi1_V"``, ``"Pi2_V"``; ``"velocities"``:
+    ``"Omega1"``, ``"Omega2"``, ``"Gammadot"``)."""
+    try:
+        blocks = _OUTPUT_BLOCKS[function]
+    except KeyError:
+        known = sorted(_OUTPUT_BLOCKS)
+        raise KeyError(f"no output blocks for {function!r}; known: {known}") from None
+    try:
+        return blocks[name]
+    except KeyError:
+        raise KeyError(
+            f"no block {name!r} in the output of {function!r}; blocks: {sorted(blocks)}"
+        ) from None
+
 
 #: integration methods of the runtime
 METHODS: tuple[str, ...] = ("dop853", "gbs", "rk4", "splitting")

@@ -50,6 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from f2bp_sym import contract
+
 __all__ = [
     "Bodies",
     "angular_momentum",
@@ -222,8 +224,8 @@ def angular_momentum(y) -> np.ndarray:
 def from_reduced(z, b: Bodies, R1=None) -> np.ndarray:
     """Unreduced state for a reduced ``z``; body 1's inertial attitude is ``R1`` (default Id)."""
     z = np.asarray(z, dtype=float)
-    R = z[0:9].reshape(3, 3)
-    Pi1, Pi2, Gam, P = z[9:12], z[12:15], z[15:18], z[18:21]
+    R = z[contract.R].reshape(3, 3)
+    Pi1, Pi2, Gam, P = z[contract.PI1], z[contract.PI2], z[contract.GAMMA], z[contract.P]
     R1 = np.eye(3) if R1 is None else np.asarray(R1, dtype=float)
     L1b = Pi1 - np.cross(Gam, P)  # = I1 Omega1, body-1 frame
     return pack(R1 @ Gam, R1 @ P, R1, R1 @ R, R1 @ L1b, R1 @ R @ Pi2)

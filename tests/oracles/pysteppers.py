@@ -20,8 +20,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from f2bp_sym import contract
 from f2bp_sym.contract import GAMMA, NSTATE, NSTATE_ATTITUDE, R1, STATUS_CODES
 from f2bp_sym.contract import P as P_BLOCK
+
+# blocks of the generated outputs and of p (f2bp_sym.contract)
+DV_DGAMMA = contract.output_block("potential", "dV_dGamma").slice
+PI1_V = contract.output_block("potential", "Pi1_V").slice
+PI2_V = contract.output_block("potential", "Pi2_V").slice
+P_I1 = contract.param_block("I1").slice
+P_I2 = contract.param_block("I2").slice
 
 __all__ = [
     "DOP853_A",
@@ -638,19 +646,19 @@ class PySplitting:
         self.grid = None
         self.t = float(t0)
         self.hstep, self.order = h, order
-        self.D1, self.Q1 = sym3_eigen(p[3:12])
-        self.D2, self.Q2 = sym3_eigen(p[12:21])
+        self.D1, self.Q1 = sym3_eigen(p[P_I1])
+        self.D2, self.Q2 = sym3_eigen(p[P_I2])
         if not (np.all(self.D1 > 0) and np.all(self.D2 > 0) and p[1] > 0 and p[2] > 0):
             raise ValueError("splitting: masses and principal moments must be positive")
         self.m = p[1] * p[2] / (p[1] + p[2])
         R1 = np.eye(3) if R1_0 is None else np.asarray(R1_0, dtype=np.float64).reshape(3, 3)
-        R = z0[:9].reshape(3, 3)
-        G, P = z0[15:18], z0[18:21]
+        R = z0[contract.R].reshape(3, 3)
+        G, P = z0[contract.GAMMA], z0[contract.P]
         R2 = R1 @ R
         self.r = R1 @ G
         self.pl = R1 @ P
-        self.L1 = R1 @ (z0[9:12] - np.cross(G, P))
-        self.L2 = R2 @ z0[12:15]
+        self.L1 = R1 @ (z0[contract.PI1] - np.cross(G, P))
+        self.L2 = R2 @ z0[contract.PI2]
         self.B1 = R1 @ self.Q1
         self.B2 = R2 @ self.Q2
         self.F = None
@@ -671,11 +679,12 @@ class PySplitting:
 
     def _force(self) -> None:
         z, R1 = self._z()
-        R2 = R1 @ z[:9].reshape(3, 3)
+        R2 = R1 @ z[contract.R].reshape(3, 3)
         pot = self.pot(z)
         self.stats.nfev += 1
-        dvdg = pot[1:4]
-        self.F = (-(R1 @ dvdg), R1 @ (pot[13:16] + np.cross(z[15:18], dvdg)), R2 @ pot[16:19])
+        dvdg = pot[DV_DGAMMA]
+        self.F = (-(R1 @ dvdg), R1 @ (pot[PI1_V] + np.cross(z[contract.GAMMA], dvdg)),
+                  R2 @ pot[PI2_V])
 
     def _kick(self, tau: float) -> None:
         fp, f1, f2 = self.F

@@ -20,6 +20,7 @@ from functools import cache
 
 import sympy as sp
 
+from .. import contract
 from ..definitions import state as s
 from ..definitions.algebra import expand
 from ..definitions.bracket import casimir, poisson_bracket, structure_matrix
@@ -162,8 +163,8 @@ def derive_generic() -> GenericSystem:
     hz = [hamiltonian_gradient_symbol(l) if grad[l] != 0 else sp.Integer(0) for l in range(n)]
     # Hz_9..11 = Omega1 = K1 b1 and Hz_12..14 = Omega2 = K2 Pi2; the other partials are
     # rewritten through them where possible (checked by expansion in _factor_through)
-    omegas = ((s.K1, hz[9:12], _linear_factor(leg.Omega1, s.K1)),
-              (s.K2, hz[12:15], _linear_factor(leg.Omega2, s.K2)))
+    omegas = ((s.K1, hz[contract.PI1], _linear_factor(leg.Omega1, s.K1)),
+              (s.K2, hz[contract.PI2], _linear_factor(leg.Omega2, s.K2)))
     stmts = tuple(
         (hz[l], grad[l] if 9 <= l < 15 else _factor_through(grad[l], omegas))
         for l in range(n) if grad[l] != 0

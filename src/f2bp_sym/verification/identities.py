@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from .. import contract
 from ..definitions import state as s
 from ..definitions.algebra import expand
 from ..definitions.bodies import RigidBody
@@ -189,7 +190,7 @@ def casimir_conserved(d: DerivedSystem) -> list[sp.Expr]:
 
 def orthogonality_preserved(d: DerivedSystem) -> list[sp.Expr]:
     """d/dt (R^T R) = Rdot^T R + R^T Rdot = 0 along the flow."""
-    Rdot = sp.Matrix(3, 3, list(d.rhs[:9]))
+    Rdot = sp.Matrix(3, 3, list(d.rhs[contract.R]))
     M = Rdot.T * s.R + s.R.T * Rdot
     return [expand(M[i, j]) for i in range(3) for j in range(i, 3)]
 

@@ -26,6 +26,7 @@ from collections.abc import Callable
 
 import sympy as sp
 
+from .. import contract
 from ..definitions import state as s
 from ..definitions.algebra import Norm3, expand
 from ..definitions.bracket import poisson_bracket
@@ -100,7 +101,7 @@ def generic_casimir() -> list[sp.Expr]:
 def generic_orthogonality() -> list[sp.Expr]:
     """d/dt (R^T R) = 0 for every V."""
     f = derive_generic().rhs_explicit()
-    Rdot = sp.Matrix(3, 3, list(f[:9]))
+    Rdot = sp.Matrix(3, 3, list(f[contract.R]))
     M = Rdot.T * s.R + s.R.T * Rdot
     return [expand(M[i, j]) for i in range(3) for j in range(i, 3)]
 
@@ -128,7 +129,7 @@ def _attitude_flow(outputs: list[sp.Expr] | None) -> tuple[sp.Matrix, sp.Matrix]
     f = explicit_attitude_rhs(g, outputs if outputs is not None
                               else function_table(g)["rhs_attitude"])
     n = len(s.Z)
-    return sp.Matrix(3, 3, list(f[:9])), sp.Matrix(3, 3, list(f[n:n + 9]))
+    return sp.Matrix(3, 3, list(f[contract.R])), sp.Matrix(3, 3, list(f[n:n + 9]))
 
 
 def attitude_orthogonality(outputs: list[sp.Expr] | None = None) -> list[sp.Expr]:
@@ -382,7 +383,7 @@ def flow_conservation(order: int, what: str, points: int = 3, seed: int = 11
             out.append(sp.expand(sum(sp.diff(g.C, z).xreplace(base) * fz
                                      for z, fz in zip(s.Z, f, strict=True))))
         else:
-            Rdot = sp.Matrix(3, 3, f[:9])
+            Rdot = sp.Matrix(3, 3, f[contract.R])
             R0 = sp.Matrix(3, 3, [base[x] for x in s.R])
             M = Rdot.T * R0 + R0.T * Rdot
             out += [sp.expand(M[i, j]) for i in range(3) for j in range(i, 3)]
