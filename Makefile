@@ -15,16 +15,16 @@ all: test
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[derive,test,plot]'
+	$(PY) -m pip install --quiet -e '.[derive,test,plot,ensemble]'
 	touch $@
 
 $(PLOT_STAMP): $(STAMP)
-	$(PY) -m pip install --quiet -e '.[derive,test,plot]'
+	$(PY) -m pip install --quiet -e '.[derive,test,plot,ensemble]'
 	touch $@
 
 $(BENCH_STAMP): $(PLOT_STAMP)
-	$(PY) -m pip install --quiet -e '.[derive,test,plot,bench]' || \
-	  (echo "heyoka unavailable: benchmarks run without it"; $(PY) -m pip install --quiet -e '.[derive,test,plot]')
+	$(PY) -m pip install --quiet -e '.[derive,test,plot,ensemble,bench]' || \
+	  (echo "heyoka unavailable: benchmarks run without it"; $(PY) -m pip install --quiet -e '.[derive,test,plot,ensemble]')
 	touch $@
 
 venv: $(STAMP)

@@ -20,7 +20,10 @@ The rules (:data:`RULES`):
 5. the runtime never imports the package face ``f2bp_sym`` (its ``__init__``);
 6. no import cycles anywhere in ``f2bp_sym``;
 7. the generated Python modules import NumPy (and the standard ``math``) alone, the generated
-   and stepper C sources include C99 standard headers and each other alone.
+   and stepper C sources include C99 standard headers and each other alone;
+8. only the ensemble package (``runtime.app.ensemble``) imports the ``ensemble`` extra (dask,
+   distributed, zarr, xarray), and ``runtime.core.solution`` xarray (``Solution.to_xarray``):
+   with rule 3 the core, bodies and analysis can never reach dask.
 
 Each rule is shown to fail on a planted violation: a synthetic package tree that keeps every
 rule, and one copy of it per rule with a single violating (lazy) import added.
@@ -250,6 +253,19 @@ def rule_generated_numpy_only(graph: Graph) -> list[str]:
                       lambda m: m not in ("numpy", "math"), indirect=False)
 
 
+ENSEMBLE_EXTRA = ("dask", "distributed", "zarr", "xarray")
+
+
+def rule_ensemble_extra_only(graph: Graph) -> list[str]:
+    """Rule 8: dask/distributed/zarr/xarray imported by the ensemble package alone (xarray also
+    by ``core.solution``)."""
+    ens = f"{RUNTIME}.app.ensemble"
+    return (_forbidden(graph, lambda m: not _under(m, ens, f"{RUNTIME}.core.solution"),
+                       lambda m: m in ENSEMBLE_EXTRA, indirect=False)
+            + _forbidden(graph, lambda m: m == f"{RUNTIME}.core.solution",
+                         lambda m: m in ENSEMBLE_EXTRA and m != "xarray", indirect=False))
+
+
 RULES: dict[str, Callable[[Graph], list[str]]] = {
     "runtime_numpy_only": rule_runtime_numpy_only,
     "symbolic_without_runtime": rule_symbolic_without_runtime,
@@ -258,6 +274,7 @@ RULES: dict[str, Callable[[Graph], list[str]]] = {
     "runtime_without_face": rule_runtime_without_face,
     "acyclic": rule_acyclic,
     "generated_numpy_only": rule_generated_numpy_only,
+    "ensemble_extra_only": rule_ensemble_extra_only,
 }
 
 #: the C99 standard headers (ISO/IEC 9899:1999, 7.1.2)
@@ -337,7 +354,7 @@ def _lint_imports(config: Path, pythonpath: Path | None = None) -> dict[str, boo
 
 def test_import_linter_contracts_kept():
     status = _lint_imports(ROOT / "pyproject.toml")
-    assert len(status) == 6
+    assert len(status) == 7
     assert all(status.values()), [n for n, kept in status.items() if not kept]
 
 
@@ -361,6 +378,11 @@ CLEAN = {
     "runtime/app/cli.py": ("from ..analysis import equilibria\nfrom ..bodies import shapes\n"
                            "from ..core import params\n"),
     "runtime/app/output.py": "import json\n",
+    "runtime/app/scenario/__init__.py": "",
+    "runtime/app/ensemble/__init__.py": "",
+    "runtime/app/ensemble/store.py": ("from ..scenario import loader\n\n\n"
+                                      "def f():\n    import zarr\n"),
+    "runtime/app/scenario/loader.py": "from ...core import params\n",
     "definitions/__init__.py": "",
     "definitions/state.py": "import sympy\n\nfrom .. import contract\n",
     "derivation/__init__.py": "",
@@ -396,6 +418,10 @@ PLANTS = {
     "cycle": ("runtime/core/errors.py", "from . import params", "acyclic", ("No import cycles",)),
     "generated_scipy": ("_generated/f2bp_o2_numpy.py", "import scipy", "generated_numpy_only",
                         ()),
+    "core_dask": ("runtime/core/params.py", "import dask", "ensemble_extra_only",
+                  ("Only the ensemble package",)),
+    "scenario_zarr": ("runtime/app/scenario/loader.py", "import zarr", "ensemble_extra_only",
+                      ("Only the ensemble package",)),
 }
 
 
@@ -467,7 +493,7 @@ def test_import_linter_contracts_on_synthetic_tree(tmp_path):
         work = tmp_path / (plant or "clean")
         _write_tree(work, plant)
         status = _lint_imports(_synthetic_config(work), pythonpath=work)
-        assert len(status) == 6
+        assert len(status) == 7
         broken = {name for name, kept in status.items() if not kept}
         want = PLANTS[plant][3] if plant else ()
         assert len(broken) == len(want), (plant, broken)

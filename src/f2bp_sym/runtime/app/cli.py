@@ -6,6 +6,7 @@
     f2bp scenarios
     f2bp show SCENARIO
     f2bp plot run.npz DIR
+    f2bp ensemble SCENARIO -o results.zarr [--samples N] [--scheduler ADDRESS] [--workers N]
 
 Exit codes (``EXIT_CODES_HELP``): 0 success (also when the run stopped at a collision: the
 trajectory up to it is saved), 1 failure (integration failure: max_steps / non-finite state,
@@ -35,6 +36,7 @@ from typing import Any
 
 from ... import contract
 from ..core.errors import F2BPInputError
+from .ensemble.command import add_ensemble_parser
 from .equilibria_cmd import add_equilibria_parser
 from .signals import StopSignals
 
@@ -299,6 +301,7 @@ example: f2bp simulate didymos -o out/didymos/run.npz --plot out/didymos""")
     p.add_argument("outdir", metavar="DIR", help="folder for the PNGs (created)")
     p.set_defaults(func=cmd_plot)
     add_equilibria_parser(sub, fmt)
+    add_ensemble_parser(sub, fmt)
     return parser
 
 

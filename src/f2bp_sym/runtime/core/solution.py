@@ -415,3 +415,40 @@ class Solution:
         if self.R1 is not None:
             out["R1_orthogonality_error"] = _max_abs(self.R1_orthogonality)
         return out
+
+    # ---- export -----------------------------------------------------------------------------
+    def to_xarray(self) -> Any:
+        """The run as an ``xarray.Dataset`` in the conventions of the ensemble stores
+        (docs/ensemble.md): dimension ``time`` (coordinate ``t``), ``z`` (time, state) with the
+        ``state`` coordinate naming each component (``R00`` .., ``Pi1_x`` .., by the blocks of
+        ``contract.STATE_BLOCKS``), one variable per state block in its shape (``R`` (time, 3,
+        3), ``Pi1``, ``Pi2``, ``Gamma``, ``P`` (time, 3)), ``R1`` (time, 3, 3) when integrated,
+        ``energy`` and ``casimir``, ``status`` and the run's counters as attributes. Needs
+        xarray (the ``ensemble`` extra), imported here only."""
+        try:
+            import xarray as xr  # noqa: PLC0415
+        except ImportError:
+            raise ImportError("Solution.to_xarray needs xarray: pip install "
+                              "'f2bp-sym[ensemble]'") from None
+        names = []
+        for b in contract.STATE_BLOCKS:
+            if b.shape == (3, 3):
+                names += [f"{b.name}{i}{j}" for i in range(3) for j in range(3)]
+            else:
+                names += [f"{b.name}_{c}" for c in "xyz"]
+        z = np.asarray(self.z, dtype=float)
+        data: dict[str, Any] = {"z": (("time", "state"), z)}
+        for b in contract.STATE_BLOCKS:
+            dims = ("time", "row", "col") if b.shape == (3, 3) else ("time", "xyz")
+            data[b.name] = (dims, z[:, b.slice].reshape((z.shape[0], *b.shape)))
+        if self.R1 is not None:
+            data["R1"] = (("time", "row", "col"), np.asarray(self.R1, dtype=float))
+        if z.shape[0]:
+            data["energy"] = (("time",), np.asarray(self.energy))
+            data["casimir"] = (("time",), np.asarray(self.casimir))
+        attrs = {"status": self.status, "message": self.message, "method": self.method,
+                 "backend": self.backend, "nfev": int(self.nfev), "nsteps": int(self.nsteps),
+                 "naccept": int(self.naccept), "nreject": int(self.nreject),
+                 "t_reached": float(self.t_reached)}
+        return xr.Dataset(data, coords={"t": (("time",), np.asarray(self.t, dtype=float)),
+                                        "state": (("state",), names)}, attrs=attrs)

@@ -49,8 +49,9 @@ TIME_UNITS = {
     "day": 86400.0, "days": 86400.0, "d": 86400.0,
 }
 
+#: "ensemble": read by f2bp_sym.runtime.app.ensemble (f2bp ensemble); a single run ignores it
 TOP_KEYS = {"name", "description", "order", "units", "system", "body1", "body2", "attitude",
-            "orbit", "time", "integrator", "output", "impact"}
+            "orbit", "time", "integrator", "output", "impact", "ensemble"}
 TABLE_KEYS = {
     "units": {"length", "mass", "time", "G"},
     "system": {"mass"},
