@@ -13,7 +13,11 @@ have the relative velocity change dv = dp / m2 and then the period 2 pi sqrt(a'^
 from __future__ import annotations
 
 import math
+import os
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -284,3 +288,82 @@ def test_solution_to_xarray_keeps_the_state_blocks():
     assert list(ds["state"].values[15:18]) == ["Gamma_x", "Gamma_y", "Gamma_z"]
     np.testing.assert_array_equal(ds["R1"].values, sol.R1)
     assert ds.attrs["status"] == "success"
+
+
+# ------------------------------------------------------------------ Dask (slow: run in CI)
+
+def _assert_same_store(a: Path, b: Path) -> None:
+    da, db = xr.open_zarr(a), xr.open_zarr(b)
+    assert set(da.data_vars) == set(db.data_vars)
+    for name in db.data_vars:
+        np.testing.assert_array_equal(da[name].values, db[name].values, err_msg=name)
+    assert da["sample"].values.tolist() == list(range(db.sizes["sample"]))  # each once
+    assert (da[COMPLETE].values == 1).all()
+
+
+@pytest.mark.slow
+def test_two_workers_with_one_killed_mid_run_match_the_serial_run(tmp_path):
+    from f2bp_sym.runtime.app.ensemble.execute import cluster_client, run_ensemble
+
+    text = ENSEMBLE.replace("samples = 10", "samples = 12").replace("chunk = 3", "chunk = 1")
+    serial = _serial_store(tmp_path, text)
+    ens = Ensemble(text)
+    store = tmp_path / "dask.zarr"
+    killed: list[tuple[str, int]] = []
+    with cluster_client(workers=2, local_directory=tmp_path / "dask") as client:
+        pids = client.run(os.getpid)
+        assert len(pids) == 2
+
+        def kill_one(done, n_done, total):
+            if killed:
+                return
+            busy = [w for w, keys in client.processing().items() if keys]
+            if busy:  # a worker with a task running: kill its process (the nanny restarts it)
+                killed.append((busy[0], pids[busy[0]]))
+                os.kill(pids[busy[0]], signal.SIGKILL)
+
+        done = run_ensemble(ens, store, client, progress=kill_one)
+    assert killed, "no worker was busy when the first task finished"
+    assert sorted(d.chunk for d in done) == list(range(12))  # every chunk once
+    _assert_same_store(store, serial)
+
+
+def _f2bp(*args: str, **kw) -> subprocess.Popen:
+    exe = Path(sys.executable).with_name("f2bp")
+    return subprocess.Popen([str(exe), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, **kw)
+
+
+@pytest.mark.slow
+def test_cli_sigint_keeps_finished_chunks_and_resume_completes(tmp_path):
+    text = ENSEMBLE.replace("samples = 10", "samples = 24").replace("chunk = 3", "chunk = 2")
+    scen = tmp_path / "kick.toml"
+    scen.write_text(text)
+    store = tmp_path / "cli.zarr"
+    proc = _f2bp("ensemble", str(scen), "-o", str(store), "--workers", "1", cwd=tmp_path)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (store / COMPLETE).exists() and len(pending_chunks(store)) < 12:
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "--resume" in err
+    left = pending_chunks(store)
+    assert 0 < len(left) < 12, left
+    part = xr.open_zarr(store)  # the finished chunks are readable
+    finished = sorted(set(range(12)) - set(left))
+    for k in finished:
+        assert (part["status"].values[2 * k:2 * k + 2] == 0).all()
+    # a different scenario is refused on resume, with exit code 2
+    other = tmp_path / "other.toml"
+    other.write_text(text.replace("beta = 3.0", "beta = 3.5"))
+    bad = _f2bp("ensemble", str(other), "-o", str(store), "--resume", "--workers", "1")
+    _, err_bad = bad.communicate(timeout=240)
+    assert bad.returncode == 2 and "another scenario" in err_bad
+    res = _f2bp("ensemble", str(scen), "-o", str(store), "--resume", "--workers", "1")
+    _, err2 = res.communicate(timeout=240)
+    assert res.returncode == 0, err2
+    _assert_same_store(store, _serial_store(tmp_path, text))
