@@ -15,6 +15,7 @@ the machine's cores unless ``workers`` is given) starts and stops with the run.
 
 from __future__ import annotations
 
+import functools
 import os
 import tempfile
 import time
@@ -74,10 +75,16 @@ def _absolute(store: str | Path) -> str:
     return text if "://" in text else str(Path(text).resolve())
 
 
+@functools.lru_cache(maxsize=4)
+def _ensemble_of(payload: Payload) -> Ensemble:
+    """The ensemble of a payload, built once per worker process (not once per task)."""
+    return payload.ensemble()
+
+
 def run_chunk(payload: Payload, k: int) -> ChunkDone:
     """The task: integrate chunk ``k``'s samples and write them (then the completion flag)."""
     start = time.perf_counter()
-    ens = payload.ensemble()
+    ens = _ensemble_of(payload)
     arrays = run_chunk_arrays(ens, k, payload.n_times)
     write_chunk(payload.store, k, arrays, ens.chunk_range(k).start)
     codes, counts = np.unique(arrays["status"], return_counts=True)
