@@ -367,3 +367,36 @@ def test_cli_sigint_keeps_finished_chunks_and_resume_completes(tmp_path):
     _, err2 = res.communicate(timeout=240)
     assert res.returncode == 0, err2
     _assert_same_store(store, _serial_store(tmp_path, text))
+
+
+def test_kept_trajectories_match_an_independent_run(tmp_path):
+    """``trajectory_every``: every k-th output of the sample's run; the reference is the run of
+    the scenario text with the sample's values written into it (not the ensemble's override)."""
+    from f2bp_sym.runtime.app.impacts import run_scenario
+    from f2bp_sym.runtime.app.scenario import loads_scenario
+
+    text = ENSEMBLE.replace("chunk = 3", "chunk = 3\ntrajectory_every = 20")
+    ens = Ensemble(text, samples=2)
+    ds = xr.open_zarr(_serial_store(tmp_path, text.replace("samples = 10", "samples = 2")))
+    assert ds["z"].dims == ("sample", "time", "state") and ds.sizes["time"] == 5  # 81 / 20
+    vals = ens.sample(1)
+    own = BASE.replace("beta = 3.0", f"beta = {vals['impact.beta']!r}").replace(
+        f"mass = {M2}", f"mass = {vals['body2.mass']!r}")
+    scen = loads_scenario(own)
+    sol, _ = run_scenario(scen, *scen.build())
+    np.testing.assert_array_equal(ds["z"].values[1], sol.z[::20])
+    np.testing.assert_array_equal(ds["t"].values[1], sol.t[::20])
+
+
+def test_cli_refuses_bad_input_before_starting_a_cluster(tmp_path, capsys):
+    from f2bp_sym.runtime.app.cli import main
+
+    plain = tmp_path / "plain.toml"
+    plain.write_text(BASE)
+    assert main(["ensemble", str(plain), "-o", str(tmp_path / "x.zarr")]) == 2
+    assert "no [ensemble] table" in capsys.readouterr().err
+    scen = tmp_path / "ens.toml"
+    scen.write_text(ENSEMBLE)
+    assert main(["ensemble", str(scen), "-o", str(tmp_path / "none.zarr"), "--resume"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["ensemble", str(scen), "-o", "x.zarr", "--samples", "0"]) == 2
