@@ -19,6 +19,7 @@ import functools
 import os
 import tempfile
 import time
+import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -156,7 +157,8 @@ def run_ensemble(ens: Ensemble, store: str | Path, client: Any, *, resume: bool 
     todo = prepare(ens, store, resume)
     payload = Payload.of(ens, store)
     total = sum(len(ens.chunk_range(k)) for k in todo)
-    futures = [client.submit(run_chunk, payload, k, key=f"f2bp-chunk-{k}-{ens.fingerprint[:8]}",
+    run_id = uuid.uuid4().hex[:12]  # fresh keys: never the cached result of an earlier run
+    futures = [client.submit(run_chunk, payload, k, key=f"f2bp-chunk-{k}-{run_id}",
                              pure=False, retries=2) for k in todo]
     done: list[ChunkDone] = []
     pending = set(futures)
