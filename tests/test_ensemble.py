@@ -264,8 +264,15 @@ chunk = 4
     assert np.isnan(ds["period_change"].values[2:]).all()
 
 
-def test_missing_extra_names_it(monkeypatch):
+def test_missing_extra_names_it(monkeypatch, tmp_path, capsys):
+    from f2bp_sym.runtime.app.cli import main
     from f2bp_sym.runtime.app.ensemble import deps
+
+    scen = tmp_path / "ens.toml"
+    scen.write_text(ENSEMBLE)
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    assert main(["ensemble", str(scen), "-o", str(tmp_path / "x.zarr")]) == 1
+    assert "pip install 'f2bp-sym[ensemble]'" in capsys.readouterr().err
 
     for name in ("zarr", "dask", "distributed", "xarray"):
         monkeypatch.setitem(sys.modules, name, None)
