@@ -407,3 +407,17 @@ def test_cli_refuses_bad_input_before_starting_a_cluster(tmp_path, capsys):
     assert main(["ensemble", str(scen), "-o", str(tmp_path / "none.zarr"), "--resume"]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert main(["ensemble", str(scen), "-o", "x.zarr", "--samples", "0"]) == 2
+
+
+def test_summary_plots_are_written(serial_store, tmp_path):
+    pytest.importorskip("matplotlib")
+    from f2bp_sym.runtime.app.ensemble.plots import HISTOGRAMS, plot_ensemble
+
+    paths = plot_ensemble(serial_store, tmp_path / "plots")
+    names = sorted(p.name for p in paths)
+    assert names == sorted([f"hist_{h}.png" for h in HISTOGRAMS]
+                           + ["scatter_period_change_vs_impact.beta.png",
+                              "scatter_period_change_vs_body2.mass.png"])
+    assert all(p.stat().st_size > 1000 and p.read_bytes()[:4] == b"\x89PNG" for p in paths)
+    with pytest.raises(ValueError, match="output must be one of"):
+        plot_ensemble(serial_store, tmp_path / "plots", output="nope")
