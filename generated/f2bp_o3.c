@@ -2724,3 +2724,105 @@ void f2bp_o3_rhs_variational_batch(long n, const double *restrict z, const doubl
             out + k * F2BP_O3_RHS_VARIATIONAL_NOUT);
     }
 }
+
+/*
+ * f2bp_o3_rhs_tidal: zdot = {z, H} plus the constant-lag tidal torques and their back-reaction, p = [p, k2 (2), lag (2), radius (2), sync_width] (21 outputs)
+ * evaluates f2bp_o3_rhs and f2bp_o3_velocities first, then operations: 150 (77 mul, 24 sub, 23 add, 12 pow, 6 div, 4 neg, 2 sin, 2 tanh)
+ */
+void f2bp_o3_rhs_tidal(const double *restrict z, const double *restrict p, double *restrict out)
+{
+    double c_rhs[21];
+    double c_velocities[9];
+    f2bp_o3_rhs(z, p, c_rhs);
+    f2bp_o3_velocities(z, p, c_velocities);
+    const double R_00 = z[0];
+    const double R_01 = z[1];
+    const double R_02 = z[2];
+    const double R_10 = z[3];
+    const double R_11 = z[4];
+    const double R_12 = z[5];
+    const double R_20 = z[6];
+    const double R_21 = z[7];
+    const double R_22 = z[8];
+    const double Gamma_x = z[15];
+    const double Gamma_y = z[16];
+    const double Gamma_z = z[17];
+    const double P_x = z[18];
+    const double P_y = z[19];
+    const double P_z = z[20];
+    const double G = p[0];
+    const double m1 = p[1];
+    const double m2 = p[2];
+    const double k2_1 = p[59];
+    const double k2_2 = p[60];
+    const double lag_1 = p[61];
+    const double lag_2 = p[62];
+    const double Rtide_1 = p[63];
+    const double Rtide_2 = p[64];
+    const double sync_width = p[65];
+    const double x0 = 1.0/sync_width;
+    const double x1 = Gamma_x*P_y - Gamma_y*P_x;
+    const double x2 = -Gamma_x*P_z + Gamma_z*P_x;
+    const double x3 = Gamma_y*P_z - Gamma_z*P_y;
+    const double x4 = sqrt(x1*x1 + x2*x2 + x3*x3);
+    const double x5 = 1.0/x4;
+    const double x6 = x3*x5;
+    const double x7 = x2*x5;
+    const double x8 = x1*x5;
+    const double x9 = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z;
+    const double x10 = 1.0/x9;
+    const double x11 = -x10*x4*(m1 + m2)/(m1*m2);
+    const double x12 = (Rtide_1*Rtide_1*Rtide_1*Rtide_1*Rtide_1)*k2_1*(m2*m2)*sin(2.0*lag_1)*tanh(x0*(c_velocities[0]*x6 + c_velocities[1]*x7 + c_velocities[2]*x8 + x11));
+    const double x13 = (3.0/2.0)*G/(x9*x9*x9);
+    const double x14 = x13*x6;
+    const double x15 = x12*x14;
+    const double x16 = x13*x8;
+    const double x17 = x12*x16;
+    const double x18 = (Rtide_2*Rtide_2*Rtide_2*Rtide_2*Rtide_2)*k2_2*(m1*m1)*sin(2.0*lag_2)*tanh(x0*(x11 + x6*(R_00*c_velocities[3] + R_01*c_velocities[4] + R_02*c_velocities[5]) + x7*(R_10*c_velocities[3] + R_11*c_velocities[4] + R_12*c_velocities[5]) + x8*(R_20*c_velocities[3] + R_21*c_velocities[4] + R_22*c_velocities[5])));
+    const double x19 = x16*x18;
+    const double x20 = -x17 - x19;
+    const double x21 = x14*x18;
+    const double x22 = -x15 - x21;
+    const double x23 = -Gamma_x*x20 + Gamma_z*x22;
+    const double x24 = x10*x23;
+    const double x25 = x13*x7;
+    const double x26 = x12*x25;
+    const double x27 = x18*x25;
+    const double x28 = -x26 - x27;
+    const double x29 = Gamma_x*x28 - Gamma_y*x22;
+    const double x30 = x10*x29;
+    const double x31 = Gamma_y*x20 - Gamma_z*x28;
+    const double x32 = x10*x31;
+    out[0] = c_rhs[0];
+    out[1] = c_rhs[1];
+    out[2] = c_rhs[2];
+    out[3] = c_rhs[3];
+    out[4] = c_rhs[4];
+    out[5] = c_rhs[5];
+    out[6] = c_rhs[6];
+    out[7] = c_rhs[7];
+    out[8] = c_rhs[8];
+    out[9] = Gamma_y*x10*x29 - Gamma_z*x24 + c_rhs[9] - x15;
+    out[10] = -Gamma_x*x30 + Gamma_z*x10*x31 + c_rhs[10] - x26;
+    out[11] = Gamma_x*x10*x23 - Gamma_y*x32 + c_rhs[11] - x17;
+    out[12] = -R_00*x21 - R_10*x27 - R_20*x19 + c_rhs[12];
+    out[13] = -R_01*x21 - R_11*x27 - R_21*x19 + c_rhs[13];
+    out[14] = -R_02*x21 - R_12*x27 - R_22*x19 + c_rhs[14];
+    out[15] = c_rhs[15];
+    out[16] = c_rhs[16];
+    out[17] = c_rhs[17];
+    out[18] = c_rhs[18] + x32;
+    out[19] = c_rhs[19] + x24;
+    out[20] = c_rhs[20] + x30;
+}
+
+/* f2bp_o3_rhs_tidal for n states: n times the operations of f2bp_o3_rhs_tidal */
+void f2bp_o3_rhs_tidal_batch(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    long k;
+    for (k = 0; k < n; ++k) {
+        f2bp_o3_rhs_tidal(z + k * F2BP_O3_RHS_TIDAL_NIN, p,
+            out + k * F2BP_O3_RHS_TIDAL_NOUT);
+    }
+}

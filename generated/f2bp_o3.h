@@ -30,6 +30,10 @@
 #define F2BP_O3_IMPACT_NOUT 21
 #define F2BP_O3_RHS_VARIATIONAL_NIN 462
 #define F2BP_O3_RHS_VARIATIONAL_NOUT 462
+#define F2BP_O3_RHS_TIDAL_NIN 21
+#define F2BP_O3_RHS_TIDAL_NOUT 21
+/* rhs_tidal reads p = [p (59), 7 more] */
+#define F2BP_O3_RHS_TIDAL_NPARAMS 66
 
 #ifdef __cplusplus
 extern "C" {
@@ -70,6 +74,10 @@ void f2bp_o3_impact_batch(long n, const double *z, const double *p, double *out)
 /* ydot = [zdot, J(z) Phi] for y = [z, Phi (21x21, row-major)], J = jacobian (462 inputs, 462 outputs) */
 void f2bp_o3_rhs_variational(const double *z, const double *p, double *out);
 void f2bp_o3_rhs_variational_batch(long n, const double *z, const double *p, double *out);
+
+/* zdot = {z, H} plus the constant-lag tidal torques and their back-reaction, p = [p, k2 (2), lag (2), radius (2), sync_width] (21 inputs, 21 outputs) */
+void f2bp_o3_rhs_tidal(const double *z, const double *p, double *out);
+void f2bp_o3_rhs_tidal_batch(long n, const double *z, const double *p, double *out);
 
 #ifdef __cplusplus
 }

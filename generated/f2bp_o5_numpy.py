@@ -14,7 +14,7 @@ ORDER = 5
 NSTATE = 21
 NSTATE_ATTITUDE = 30
 NPARAMS = 131
-FUNCTIONS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational")
+FUNCTIONS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_tidal")
 INPUT_LENGTHS = {
     "rhs": 21,
     "jacobian": 21,
@@ -25,6 +25,7 @@ INPUT_LENGTHS = {
     "rhs_attitude": 30,
     "impact": 36,
     "rhs_variational": 462,
+    "rhs_tidal": 21,
 }
 OUTPUT_SHAPES = {
     "rhs": (21,),
@@ -36,9 +37,10 @@ OUTPUT_SHAPES = {
     "rhs_attitude": (30,),
     "impact": (21,),
     "rhs_variational": (462,),
+    "rhs_tidal": (21,),
 }
 
-__all__ = ["ORDER", "NSTATE", "NSTATE_ATTITUDE", "NPARAMS", "FUNCTIONS", "INPUT_LENGTHS", "OUTPUT_SHAPES", "rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational"]
+__all__ = ["ORDER", "NSTATE", "NSTATE_ATTITUDE", "NPARAMS", "FUNCTIONS", "INPUT_LENGTHS", "OUTPUT_SHAPES", "rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_tidal"]
 
 
 def _inputs(z: np.ndarray, p: np.ndarray, nin: int) -> tuple[np.ndarray, np.ndarray]:
@@ -5946,4 +5948,99 @@ def rhs_variational(z: np.ndarray, p: np.ndarray) -> np.ndarray:
     jac = jacobian(z[..., :n], p)
     phi = z[..., 21:].reshape(z.shape[:-1] + (n, n))
     out[..., 21:] = np.matmul(jac, phi).reshape(z.shape[:-1] + (n * n,))
+    return out
+
+
+def rhs_tidal(z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """zdot = {z, H} plus the constant-lag tidal torques and their back-reaction, p = [p, k2 (2), lag (2), radius (2), sync_width].
+
+    Returns shape (21,) for one state, (n, 21) for n states.
+    Evaluates rhs and velocities first, then operations: 150 (77 mul, 24 sub, 23 add, 12 pow, 6 div, 4 neg, 2 sin, 2 tanh).
+    """
+    p = np.asarray(p, dtype=np.float64)
+    if p.shape != (NPARAMS + 7,):
+        raise ValueError(f"p must have shape ({NPARAMS + 7},) (the parameters, then 7 more), got {p.shape}")
+    z, _ = _inputs(z, p[:NPARAMS], 21)
+    c_rhs = rhs(z[..., :21], p[:NPARAMS]).reshape(z.shape[:-1] + (21,))
+    c_velocities = velocities(z[..., :21], p[:NPARAMS]).reshape(z.shape[:-1] + (9,))
+    R_00 = z[..., 0]
+    R_01 = z[..., 1]
+    R_02 = z[..., 2]
+    R_10 = z[..., 3]
+    R_11 = z[..., 4]
+    R_12 = z[..., 5]
+    R_20 = z[..., 6]
+    R_21 = z[..., 7]
+    R_22 = z[..., 8]
+    Gamma_x = z[..., 15]
+    Gamma_y = z[..., 16]
+    Gamma_z = z[..., 17]
+    P_x = z[..., 18]
+    P_y = z[..., 19]
+    P_z = z[..., 20]
+    G = p[0]
+    m1 = p[1]
+    m2 = p[2]
+    k2_1 = p[131]
+    k2_2 = p[132]
+    lag_1 = p[133]
+    lag_2 = p[134]
+    Rtide_1 = p[135]
+    Rtide_2 = p[136]
+    sync_width = p[137]
+    x0 = 1.0/sync_width
+    x1 = Gamma_x*P_y - Gamma_y*P_x
+    x2 = -Gamma_x*P_z + Gamma_z*P_x
+    x3 = Gamma_y*P_z - Gamma_z*P_y
+    x4 = np.sqrt(x1*x1 + x2*x2 + x3*x3)
+    x5 = 1.0/x4
+    x6 = x3*x5
+    x7 = x2*x5
+    x8 = x1*x5
+    x9 = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z
+    x10 = 1.0/x9
+    x11 = -x10*x4*(m1 + m2)/(m1*m2)
+    x12 = (Rtide_1*Rtide_1*Rtide_1*Rtide_1*Rtide_1)*k2_1*(m2*m2)*np.sin(2.0*lag_1)*np.tanh(x0*(c_velocities[..., 0]*x6 + c_velocities[..., 1]*x7 + c_velocities[..., 2]*x8 + x11))
+    x13 = (3.0/2.0)*G/(x9*x9*x9)
+    x14 = x13*x6
+    x15 = x12*x14
+    x16 = x13*x8
+    x17 = x12*x16
+    x18 = (Rtide_2*Rtide_2*Rtide_2*Rtide_2*Rtide_2)*k2_2*(m1*m1)*np.sin(2.0*lag_2)*np.tanh(x0*(x11 + x6*(R_00*c_velocities[..., 3] + R_01*c_velocities[..., 4] + R_02*c_velocities[..., 5]) + x7*(R_10*c_velocities[..., 3] + R_11*c_velocities[..., 4] + R_12*c_velocities[..., 5]) + x8*(R_20*c_velocities[..., 3] + R_21*c_velocities[..., 4] + R_22*c_velocities[..., 5])))
+    x19 = x16*x18
+    x20 = -x17 - x19
+    x21 = x14*x18
+    x22 = -x15 - x21
+    x23 = -Gamma_x*x20 + Gamma_z*x22
+    x24 = x10*x23
+    x25 = x13*x7
+    x26 = x12*x25
+    x27 = x18*x25
+    x28 = -x26 - x27
+    x29 = Gamma_x*x28 - Gamma_y*x22
+    x30 = x10*x29
+    x31 = Gamma_y*x20 - Gamma_z*x28
+    x32 = x10*x31
+    out = np.zeros(z.shape[:-1] + (21,))
+    out[..., 0] = c_rhs[..., 0]
+    out[..., 1] = c_rhs[..., 1]
+    out[..., 2] = c_rhs[..., 2]
+    out[..., 3] = c_rhs[..., 3]
+    out[..., 4] = c_rhs[..., 4]
+    out[..., 5] = c_rhs[..., 5]
+    out[..., 6] = c_rhs[..., 6]
+    out[..., 7] = c_rhs[..., 7]
+    out[..., 8] = c_rhs[..., 8]
+    out[..., 9] = Gamma_y*x10*x29 - Gamma_z*x24 + c_rhs[..., 9] - x15
+    out[..., 10] = -Gamma_x*x30 + Gamma_z*x10*x31 + c_rhs[..., 10] - x26
+    out[..., 11] = Gamma_x*x10*x23 - Gamma_y*x32 + c_rhs[..., 11] - x17
+    out[..., 12] = -R_00*x21 - R_10*x27 - R_20*x19 + c_rhs[..., 12]
+    out[..., 13] = -R_01*x21 - R_11*x27 - R_21*x19 + c_rhs[..., 13]
+    out[..., 14] = -R_02*x21 - R_12*x27 - R_22*x19 + c_rhs[..., 14]
+    out[..., 15] = c_rhs[..., 15]
+    out[..., 16] = c_rhs[..., 16]
+    out[..., 17] = c_rhs[..., 17]
+    out[..., 18] = c_rhs[..., 18] + x32
+    out[..., 19] = c_rhs[..., 19] + x24
+    out[..., 20] = c_rhs[..., 20] + x30
     return out

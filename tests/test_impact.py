@@ -263,3 +263,158 @@ def test_event_triggered_impact_fires_at_the_first_apoapsis_after_its_time():
 def test_impact_table_errors_name_the_field(table, match):
     with pytest.raises(F2BPInputError, match=match):
         _scenario(table)
+
+
+# -- add_impactor_mass=True: the impactor stays in body 2 ------------------------------------
+
+def _cloud(rng, n, scale):
+    """A point cloud (masses, positions about its own centre of mass) and its integrals."""
+    w = rng.uniform(0.5, 1.5, size=n)
+    x = rng.normal(size=(n, 3)) * scale
+    x -= (w[:, None] * x).sum(axis=0) / w.sum()
+    return w, x
+
+
+def _cloud_inertia(w, x):
+    r2 = np.einsum("ni,ni->n", x, x)
+    return (w[:, None, None] * (r2[:, None, None] * np.eye(3)
+                                - x[:, :, None] * x[:, None, :])).sum(axis=0)
+
+
+def _cloud_integrals(w, x, order):
+    return [float((w * x[:, 0] ** i * x[:, 1] ** j * x[:, 2] ** k).sum())
+            for n in range(3, order + 1) for i, j, k in contract.integral_indices(n)]
+
+
+def _cloud_params(rng, order, radii=None):
+    """Order-``order`` Params of two point-cloud bodies (body 2's cloud returned too)."""
+    w1, x1 = _cloud(rng, 40, 1.0)
+    w2, x2 = _cloud(rng, 30, 0.3)
+    w2 *= 0.3 / w2.sum()
+    w1 *= 1.0 / w1.sum()
+    kw = {}
+    if order >= 3:
+        kw = {"T1": _cloud_integrals(w1, x1, order), "T2": _cloud_integrals(w2, x2, order)}
+    p = f2.Params(G=1.0, m1=w1.sum(), m2=w2.sum(), I1=_cloud_inertia(w1, x1),
+                  I2=_cloud_inertia(w2, x2), order=order, radii=radii, **kw)
+    return p, w2, x2
+
+
+def _mass_state(p, rng):
+    b = ne.Bodies.make(G=p.G, m1=p.m1, m2=p.m2, I1=p.I1, I2=p.I2)
+    return ne.example_state(b)
+
+
+def _inertial(z, p):
+    """Barycentric positions and inertial velocities of the bodies' centres (R1 = I)."""
+    m = p.m1 * p.m2 / (p.m1 + p.m2)
+    gam, vrel = z[contract.GAMMA], z[contract.P] / m
+    r1 = -p.m2 / (p.m1 + p.m2) * gam
+    v1 = -p.m2 / (p.m1 + p.m2) * vrel
+    return r1, v1, r1 + gam, v1 + vrel
+
+
+@pytest.mark.parametrize("order", [2, 3, 4])
+def test_added_mass_inertia_against_the_point_cloud(order):
+    rng = np.random.default_rng(11)
+    p, w2, x2 = _cloud_params(rng, order)
+    z = _mass_state(p, rng)
+    m_sc, point = 0.01, np.array([0.35, -0.2, 0.1])
+    z_new, p_new = f2.kinetic_impact(z, p, momentum=[0.0, 1e-3, 2e-4], point=point,
+                                     add_impactor_mass=True, impactor_mass=m_sc)
+    # the combined cloud about its own centre of mass, computed directly
+    w = np.append(w2, m_sc)
+    x = np.vstack([x2, point])
+    com = (w[:, None] * x).sum(axis=0) / w.sum()
+    x = x - com
+    assert p_new.m2 == pytest.approx(w.sum(), rel=1e-15)
+    assert p_new.m1 == p.m1
+    np.testing.assert_allclose(p_new.I2, _cloud_inertia(w, x), rtol=0,
+                               atol=1e-14 * np.abs(p.I2).max())
+    np.testing.assert_array_equal(p_new.I1, p.I1)
+    if order >= 3:
+        want = _cloud_integrals(w, x, order)
+        np.testing.assert_allclose(p_new.T2, want, rtol=0, atol=1e-14 * max(map(abs, want)))
+        np.testing.assert_array_equal(p_new.T1, p.T1)
+    # the separation moves to the new centre: Gamma' = Gamma + R com
+    R = z[contract.R].reshape(3, 3)
+    np.testing.assert_allclose(z_new[contract.GAMMA], z[contract.GAMMA] + R @ com, atol=1e-15)
+
+
+@pytest.mark.parametrize("beta", [1.0, 2.5])
+def test_added_mass_conserves_momentum_and_angular_momentum(beta):
+    """Pair + impactor before; pair (body 2 with the impactor) + ejecta after, from the
+    inertial reconstruction of the states (R1 = I); the ejecta leave the impact point with
+    the momentum q - dp (Cheng et al.'s beta)."""
+    rng = np.random.default_rng(5)
+    p, _, _ = _cloud_params(rng, 2)
+    z = _mass_state(p, rng)
+    m_sc, point = 0.02, np.array([0.1, 0.3, -0.15])
+    q = np.array([3e-3, -1e-3, 2e-3])  # m_sc times the velocity relative to body 2's centre
+    E = np.array([0.2, 0.9, -0.3])
+    z_new, p_new = f2.kinetic_impact(z, p, momentum=q, beta=beta, ejecta_direction=E,
+                                     point=point, add_impactor_mass=True, impactor_mass=m_sc)
+    dp = momentum_transfer(q, beta, E)
+    ejecta = q - dp
+    r1, v1, r2, v2 = _inertial(z, p)
+    r1n, v1n, r2n, v2n = _inertial(z_new, p_new)
+    R = z[contract.R].reshape(3, 3)
+    q_pos = r2 + R @ point
+    u_sc = v2 + q / m_sc
+    # positions after, from the fixed barycentre of the pair before: body 1 does not move
+    shift = r1 - r1n
+    r1n, r2n = r1n + shift, r2n + shift
+    np.testing.assert_allclose(r2n, (p.m2 * r2 + m_sc * q_pos) / (p.m2 + m_sc), atol=1e-15)
+    # body 1 untouched; the velocity frame: barycentric before, body 1's velocity unchanged
+    vshift = v1 - v1n
+    v1n, v2n = v1n + vshift, v2n + vshift
+    before = p.m1 * v1 + p.m2 * v2 + m_sc * u_sc
+    after = p.m1 * v1n + p_new.m2 * v2n + ejecta
+    np.testing.assert_allclose(after, before, rtol=0, atol=1e-16)
+
+    def spins(zz):
+        Rz = zz[contract.R].reshape(3, 3)
+        gp = np.cross(zz[contract.GAMMA], zz[contract.P])
+        return zz[contract.PI1] - gp + Rz @ zz[contract.PI2]
+
+    L_before = (spins(z) + p.m1 * np.cross(r1, v1) + p.m2 * np.cross(r2, v2)
+                + m_sc * np.cross(q_pos, u_sc))
+    L_after = (spins(z_new) + p.m1 * np.cross(r1n, v1n) + p_new.m2 * np.cross(r2n, v2n)
+               + np.cross(q_pos, ejecta))
+    np.testing.assert_allclose(L_after, L_before, rtol=0, atol=1e-15)
+    # body 1's spin is unchanged
+    np.testing.assert_allclose(f2.velocities(z_new, p_new)[:3], f2.velocities(z, p)[:3],
+                               atol=1e-13)
+
+
+def test_added_mass_tends_to_the_plain_impact():
+    rng = np.random.default_rng(9)
+    p, _, _ = _cloud_params(rng, 3, radii=(1.5, 0.6))
+    z = _mass_state(p, rng)
+    point, q = np.array([0.2, -0.1, 0.25]), np.array([1e-3, 2e-3, -5e-4])
+    plain = f2.kinetic_impact(z, p, momentum=q, beta=1.8, point=point)
+    for m_sc in (1e-6, 1e-9):
+        z_new, p_new = f2.kinetic_impact(z, p, momentum=q, beta=1.8, point=point,
+                                         add_impactor_mass=True, impactor_mass=m_sc)
+        scale = np.abs(plain).max()
+        np.testing.assert_allclose(z_new, plain, rtol=0, atol=50 * m_sc * scale)
+        assert abs(p_new.m2 - p.m2) == pytest.approx(m_sc, rel=1e-6)
+        assert p_new.radii[1] >= p.radii[1]
+    # and a finite mass changes the result beyond that
+    z_big, _ = f2.kinetic_impact(z, p, momentum=q, beta=1.8, point=point,
+                                 add_impactor_mass=True, impactor_mass=1e-2)
+    assert np.abs(z_big - plain).max() > 1e-4 * np.abs(plain).max()
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"momentum": [1e-3, 0, 0], "add_impactor_mass": True}, "needs impactor_mass="),
+    ({"momentum": [1e-3, 0, 0], "impactor_mass": 1.0}, "with add_impactor_mass=True only"),
+    ({"momentum": [1e-3, 0, 0], "add_impactor_mass": True, "impactor_mass": -1.0},
+     "impactor_mass must be finite and > 0"),
+    ({"dv": [1e-3, 0, 0], "add_impactor_mass": True, "impactor_mass": 1.0},
+     "add_impactor_mass=True needs momentum="),
+])
+def test_added_mass_bad_arguments_are_named(bodies, params, kwargs, match):
+    z = ne.example_state(bodies)
+    with pytest.raises(F2BPInputError, match=match):
+        f2.kinetic_impact(z, params, **kwargs)

@@ -43,6 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getat
     from .runtime.core.integrator import Integrator, simulate
     from .runtime.core.orbit import orbit_elements
     from .runtime.core.solution import Solution
+    from .runtime.core.tides import Tides, tidal_rhs
 
 __all__ = [
     "METHODS",
@@ -66,6 +67,8 @@ __all__ = [
     "relative_equilibrium",
     "rhs",
     "simulate",
+    "Tides",
+    "tidal_rhs",
     "velocities",
 ]
 
@@ -86,6 +89,8 @@ _LAZY = {
     "linearise": "f2bp_sym.runtime.analysis.linearisation",
     "kinetic_impact": "f2bp_sym.runtime.core.impact",
     "orbit_elements": "f2bp_sym.runtime.core.orbit",
+    "Tides": "f2bp_sym.runtime.core.tides",
+    "tidal_rhs": "f2bp_sym.runtime.core.tides",
 }
 
 

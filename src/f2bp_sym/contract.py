@@ -46,6 +46,8 @@ __all__ = [
     "STATE_BLOCKS",
     "STATUS_CODES",
     "STATUS_NAMES",
+    "TIDE_BLOCKS",
+    "NTIDE",
     "VARIATIONAL_BLOCKS",
     "VELOCITY_BLOCKS",
     "Block",
@@ -56,6 +58,8 @@ __all__ = [
     "n_integrals",
     "nparams",
     "param_block",
+    "tide_block",
+    "tide_offset",
 ]
 
 
@@ -183,6 +187,31 @@ def integral_offsets(order: int) -> tuple[int, int]:
     return PARAM_FIXED, PARAM_FIXED + n_integrals(order)
 
 
+#: the tide parameters of ``rhs_tidal``, appended to p (offsets relative to
+#: :func:`tide_offset`): Love numbers k2, lag angles (rad), radii of body 1 and body 2, and the
+#: width (rad/s) of the smooth sign at synchronous rotation (derivation/tides.py)
+TIDE_BLOCKS: tuple[Block, ...] = _blocks(
+    (("k2", (2,)), ("lag", (2,)), ("radius", (2,)), ("sync_width", ()))
+)
+NTIDE: int = TIDE_BLOCKS[-1].stop
+_TIDE_BY_NAME = {b.name: b for b in TIDE_BLOCKS}
+
+
+def tide_block(name: str) -> Block:
+    """The tide-parameter block called ``name`` (``"k2"``, ``"lag"``, ``"radius"``,
+    ``"sync_width"``), offsets relative to :func:`tide_offset`."""
+    try:
+        return _TIDE_BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"no tide block {name!r}; blocks: {sorted(_TIDE_BY_NAME)}") from None
+
+
+def tide_offset(order: int) -> int:
+    """First entry of the tide block in the parameter vector ``[p, tide]`` read by
+    ``rhs_tidal``: right after the order's ``nparams(order)`` entries."""
+    return nparams(order)
+
+
 @dataclass(frozen=True)
 class Function:
     """A generated function ``f(y, p, out)``: reads ``nin`` doubles of state, writes
@@ -192,6 +221,8 @@ class Function:
     nin: int
     shape: tuple[int, ...]
     description: str
+    #: entries of p read after the order's ``nparams(order)`` (``rhs_tidal``: the tide block)
+    p_extra: int = 0
 
     @property
     def nout(self) -> int:
@@ -234,6 +265,14 @@ FUNCTIONS: dict[str, Function] = {
             NSTATE_VARIATIONAL,
             (NSTATE_VARIATIONAL,),
             "ydot = [zdot, J(z) Phi] for y = [z, Phi (21x21, row-major)], J = jacobian",
+        ),
+        Function(
+            "rhs_tidal",
+            NSTATE,
+            (NSTATE,),
+            "zdot = {z, H} plus the constant-lag tidal torques and their back-reaction, "
+            "p = [p, k2 (2), lag (2), radius (2), sync_width]",
+            p_extra=NTIDE,
         ),
     )
 }

@@ -40,6 +40,7 @@ __all__ = [
     "Spec",
     "call_symbol",
     "function_nin",
+    "function_p_extra",
     "jacobian_expressions",
     "jacobian_sparsity",
     "load_spec",
@@ -64,8 +65,12 @@ CONTRACT_FUNCTIONS: dict[str, tuple[tuple[int, ...], str]] = {
 #: the order-independent header written by :func:`render_contract`
 CONTRACT_HEADER = "f2bp_contract.h"
 _DERIVED = ("jacobian",)  # computed here from rhs when the spec does not give it
-#: contract functions a spec may leave out (they read the attitude-augmented state)
-_OPTIONAL = tuple(f.name for f in contract.FUNCTIONS.values() if f.nin != contract.NSTATE)
+#: contract functions a spec may leave out (they read the attitude-augmented state, or
+#: entries of p after the order's parameters: ``rhs_tidal``)
+_OPTIONAL = tuple(f.name for f in contract.FUNCTIONS.values()
+                  if f.nin != contract.NSTATE or f.p_extra)
+#: most entries of p any function reads after ``nparams`` (``Function.p_extra``)
+_P_EXTRA_MAX = max(f.p_extra for f in contract.FUNCTIONS.values())
 #: contract functions the templates build from generated ones, never given by a spec:
 #: ``rhs_variational`` = [rhs, jacobian times Phi] (the product loop is the template's)
 VARIATIONAL = "rhs_variational"
@@ -134,6 +139,13 @@ def function_nin(name: str) -> int:
     """State entries read by function ``name``: the contract's ``nin``, else ``NSTATE``."""
     f = contract.FUNCTIONS.get(name)
     return f.nin if f is not None else contract.NSTATE
+
+
+def function_p_extra(name: str) -> int:
+    """Entries of p function ``name`` reads after the order's ``nparams``: the contract's
+    ``Function.p_extra`` (``rhs_tidal``: the tide block), else 0."""
+    f = contract.FUNCTIONS.get(name)
+    return f.p_extra if f is not None else 0
 
 
 def call_symbol(function: str, k: int) -> sympy.Symbol:
@@ -218,8 +230,9 @@ def make_spec(
     param_index = tuple(int(k) for _, k in pairs)
     if nparams is None:
         nparams = max(param_index, default=-1) + 1
-    if any(k < 0 or k >= nparams for k in param_index):
-        raise ValueError(f"parameter indices {param_index} outside 0..{nparams - 1}")
+    if any(k < 0 or k >= nparams + _P_EXTRA_MAX for k in param_index):
+        raise ValueError(f"parameter indices {param_index} outside 0..{nparams - 1} (and the "
+                         f"{_P_EXTRA_MAX} entries after it that functions with p_extra read)")
     if len(set(param_index)) != len(param_index):
         raise ValueError("two parameters read the same entry of p")
     all_names = [s.name for s in state_syms + param_syms]
@@ -255,6 +268,10 @@ def make_spec(
         visible = dict(canonical)
         for sym in state_syms[nin:]:
             del visible[sym.name]
+        p_len = int(nparams) + function_p_extra(name)
+        for sym, k in zip(param_syms, param_index, strict=True):
+            if k >= p_len:  # an entry after nparams: only functions with p_extra read it
+                del visible[sym.name]
         for callee in call_table.get(name, ()):
             n_callee = _size(CONTRACT_FUNCTIONS[callee][0]) if callee in CONTRACT_FUNCTIONS \
                 else len(raw[callee])
@@ -462,6 +479,7 @@ def render_order(
         "state_names": [s.name for s in spec.state],
         "param_names": [
             f"{s.name}={k}" for k, s in sorted(zip(spec.param_index, spec.params, strict=True))
+            if k < spec.nparams  # entries after p (the tide block) are listed per function
         ],
         "header": files["f2bp.h.jinja"],
     }
@@ -476,6 +494,12 @@ def render_order(
     jac = next(k for k in kernels if k.name == "jacobian")
     c_functions.append(variational_context(jac, prefix))
     np_functions.append(variational_context(jac, prefix))
+    for ctx in c_functions + np_functions:  # p = [p, p_extra entries] (rhs_tidal)
+        ctx["p_extra"] = function_p_extra(ctx["name"])
+    # contract order (rhs_variational before the functions listed after it), then the others
+    position = {name: k for k, name in enumerate(CONTRACT_FUNCTIONS)}
+    c_functions.sort(key=lambda c: position.get(c["name"], len(position)))
+    np_functions.sort(key=lambda c: position.get(c["name"], len(position)))
     written = []
     for template, context in (
         ("f2bp.c.jinja", {"functions": c_functions}),

@@ -8,8 +8,10 @@ The contract's functions from :mod:`.generic_potential` (``rhs``, ``jacobian``, 
 names (``Vz``, ``Vz_a``, ``Vzz_a_b``, ``Hz_l``). ``state`` lists the 36 input names
 ``x = [z, R1, dp, r_imp]`` (the attitude-augmented state ``y = [z, R1]``, then the impulse
 read by ``impact``, :mod:`.impact`); each function reads the first ``nin`` of them
-(:data:`f2bp_sym.contract.FUNCTIONS`). ``calls`` names, per function, the functions whose
-outputs it reads as symbols ``<function>__<k>`` (``rhs_attitude``: :mod:`.attitude`).
+(:data:`f2bp_sym.contract.FUNCTIONS`). ``params`` also lists the tide parameters at indices
+``nparams ..`` (the block appended to p that only ``rhs_tidal`` reads, :mod:`.tides`).
+``calls`` names, per function, the functions whose outputs it reads as symbols
+``<function>__<k>`` (``rhs_attitude``: :mod:`.attitude`).
 Expressions are written in ``sympy.srepr`` form over real symbols (docs/architecture.md). The
 file is deterministic.
 """
@@ -27,6 +29,7 @@ from .attitude import ATTITUDE_CALLS, attitude_rhs, call_symbol
 from .generic_potential import GenericSystem, derive_generic
 from .impact import impact_outputs
 from .potential_program import potential_program
+from .tides import TIDAL_CALLS, tidal_rhs, tide_param_index, verify_tides
 
 
 def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
@@ -40,11 +43,18 @@ def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
         "velocities": g.velocity_outputs(),
         "rhs_attitude": attitude_rhs(),
         "impact": impact_outputs(g),
+        "rhs_tidal": _checked_tidal_rhs(g),
     }
 
 
+def _checked_tidal_rhs(g: GenericSystem) -> list[sp.Expr]:
+    """``rhs_tidal`` (:mod:`.tides`), after its identities are checked."""
+    verify_tides(g)
+    return tidal_rhs()
+
+
 #: functions that read the outputs of other functions (:func:`.attitude.call_symbol`)
-CALLS: dict[str, tuple[str, ...]] = {"rhs_attitude": ATTITUDE_CALLS}
+CALLS: dict[str, tuple[str, ...]] = {"rhs_attitude": ATTITUDE_CALLS, "rhs_tidal": TIDAL_CALLS}
 
 
 def program_statements(order: int) -> list[tuple[sp.Symbol, sp.Expr]]:
@@ -68,6 +78,8 @@ def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
     for name, exprs in funcs.items():
         used = set().union(*(e.free_symbols for e in exprs))
         ok = known | set(s.X_IMPACT[: nin[name]]) | calls[name]
+        if contract.FUNCTIONS[name].p_extra:  # the tide block appended to p
+            ok = ok | set(tide_param_index(order))
         unknown = sorted(x.name for x in used if x not in ok)
         if unknown:
             raise RuntimeError(f"{name} reads symbols defined nowhere: {unknown}")
@@ -83,7 +95,8 @@ def export_json(order: int, path: Path) -> Path:
     if (layout.size != contract.nparams(order) or len(s.Z) != contract.NSTATE
             or len(s.Y) != contract.NSTATE_ATTITUDE or len(s.X_IMPACT) != contract.NIN_IMPACT):
         raise RuntimeError(f"order {order}: layout disagrees with f2bp_sym.contract")
-    params = [[sym.name, idx] for sym, idx in sorted(layout.index.items(), key=lambda t: t[1])]
+    index = dict(layout.index) | tide_param_index(order)  # rhs_tidal reads [p, tide]
+    params = [[sym.name, idx] for sym, idx in sorted(index.items(), key=lambda t: t[1])]
     doc = {
         "generator": "f2bp-sym derive/derive_all.py (f2bp_sym.derivation.export)",
         "order": order,

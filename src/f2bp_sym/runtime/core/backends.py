@@ -188,6 +188,11 @@ class NumpyBackend:
         rhs_attitude = self.module.rhs_attitude
         return lambda y: np.asarray(rhs_attitude(y, p), dtype=np.float64)
 
+    def rhs_tidal_fn(self, p: np.ndarray):
+        """``z -> zdot`` with the tides: the generated ``rhs_tidal`` at ``p = [p, tide]``."""
+        rhs_tidal = self.module.rhs_tidal
+        return lambda y: np.asarray(rhs_tidal(y, p), dtype=np.float64)
+
     def potential_fn(self, p: np.ndarray):
         pot = self.module.potential
         return lambda z: np.asarray(pot(z, p), dtype=np.float64)
@@ -238,15 +243,17 @@ class CBackend:
     #: (parameter array, ctypes pointer to its data) of the last read-only p (a Params vector)
     _p_last: tuple[np.ndarray, ctypes.c_void_p] | None = None
 
-    def _p_arg(self, p: Any) -> ctypes.c_void_p | ctypes.Array:
+    def _p_arg(self, p: Any, extra: int = 0) -> ctypes.c_void_p | ctypes.Array:
         """``p`` as a ctypes argument: a cached pointer for the (read-only) vector of a
-        :class:`Params` seen last, else a copy of the validated values."""
+        :class:`Params` seen last, else a copy of the validated values (``extra``: entries
+        read after the order's parameters, ``Function.p_extra``)."""
         last = self._p_last
-        if last is not None and last[0] is p:
+        if last is not None and last[0] is p and not extra:
             return last[1]
         p = np.ascontiguousarray(p, dtype=np.float64)
-        if p.shape != (self.nparams,):
-            raise F2BPInputError(f"p must have length {self.nparams}, got shape {p.shape}")
+        if p.shape != (self.nparams + extra,):
+            raise F2BPInputError(f"p must have length {self.nparams + extra}, got shape "
+                                 f"{p.shape}")
         if p.flags.writeable:  # the caller may change it: pass the current values
             return (ctypes.c_double * p.size).from_buffer_copy(p)
         arg = ctypes.c_void_p(p.ctypes.data)
@@ -260,7 +267,7 @@ class CBackend:
             arr = z  # fast path: one state, already float64 and contiguous
         else:
             arr = _check_z(z, spec.nin)
-        parg = self._p_arg(p)
+        parg = self._p_arg(p, spec.p_extra)
         if arr.ndim == 1:
             # ctypes buffers in and out: no numpy address look-ups (~1.5 us each)
             out = _OUTBUF[name]()

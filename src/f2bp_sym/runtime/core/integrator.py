@@ -83,6 +83,7 @@ from .checks import (
 from .errors import F2BPExpansionWarning, F2BPInputError
 from .events import Event, EventRecord
 from .solution import Solution
+from .tides import Tides, tidal_parameters
 
 __all__ = ["RTOL_MIN_COMPENSATED", "RTOL_MIN_PLAIN", "STATUSES", "VARIATIONAL_METHODS",
            "Integrator", "simulate"]
@@ -148,6 +149,23 @@ def _progress_printer(method: str) -> Callable[[float, float], None]:
     return show
 
 
+def _check_tides(tides: Any, method: str, attitude: bool, variational: bool) -> None:
+    """Refuse ``tides=`` with what integrates the conservative equations only."""
+    if not isinstance(tides, Tides):
+        raise F2BPInputError(f"tides must be an f2bp_sym.Tides or None, got {tides!r}")
+    if method == "splitting":
+        raise F2BPInputError(
+            "tides=...: method 'splitting' is a symplectic (Hamiltonian) splitting and cannot "
+            "integrate the dissipative tidal torques; use 'dop853', 'gbs' or 'rk4'")
+    if variational:
+        raise F2BPInputError("tides=... cannot be combined with variational=True (the "
+                             "variational equations are those of the conservative flow)")
+    if attitude:
+        raise F2BPInputError("tides=... cannot be combined with attitude=True (reconstruct): "
+                             "the attitude-augmented equations are those of the conservative "
+                             "flow")
+
+
 # --------------------------------------------------------------------------------------------
 # the integrator
 # --------------------------------------------------------------------------------------------
@@ -178,7 +196,10 @@ class Integrator:
     ``precision`` (dop853: ``"auto"``, ``"plain"``, ``"compensated"``), ``sequence`` (gbs:
     ``"romberg"``, ``"bulirsch"``, ``"harmonic"``), ``max_steps`` (per propagate call),
     ``variational`` (integrate the state-transition matrix with z: dop853, gbs, rk4 on the C
-    backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``).
+    backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``), ``tides`` (a
+    :class:`~.tides.Tides`: integrate the generated ``rhs_tidal``, the constant-lag tidal
+    torques and their back-reaction, docs/tides.md; dop853, gbs, rk4 and the SciPy fallback;
+    refused with splitting, ``variational=True`` and ``attitude=True``).
 
     Expansion limit: when ``p`` carries the bounding radii (``p.radii``) and ``min_separation``
     is not ``"radii"``, the first fall of ``|Gamma|`` below ``r1 + r2`` (an internal,
@@ -206,6 +227,7 @@ class Integrator:
         sequence: str = "romberg",
         max_steps: int = 10_000_000,
         variational: bool = False,
+        tides: Tides | None = None,
     ) -> None:
         if method not in contract.METHODS:
             raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
@@ -235,6 +257,9 @@ class Integrator:
                 raise F2BPInputError(
                     f"variational=True needs backend='c' (the C loop), got backend={backend!r}"
                 )
+        self._tides = tides
+        if tides is not None:
+            _check_tides(tides, method, self._attitude, variational)
         carries_R1 = self._attitude or method == "splitting"
         dim = _NY if self._attitude and method != "splitting" else _NZ
         if method in _ADAPTIVE:
@@ -354,6 +379,8 @@ class Integrator:
                        f" (>= {RTOL_MIN_COMPENSATED:g} with precision='compensated' or "
                        f"'auto')")
                 )
+        # [p, tide] for rhs_tidal (tides.sync_width=None: a fraction of z0's orbital rate)
+        self._pstep = self._pvec if tides is None else tidal_parameters(p, tides, z0)
         y0 = np.concatenate([z0, r1.ravel()]) if dim == _NY else z0
         if variational:
             y0 = np.concatenate([z0, np.eye(_NZ).ravel()])
@@ -380,16 +407,22 @@ class Integrator:
 
     def _make_stepper(self, method: str, y0: np.ndarray, t0: float, *, rtol, atol, h, r1,
                       splitting_order: int, precision: str, sequence: str):
-        be, p = self._backend, self._pvec
+        be, p = self._backend, self._pstep
         evs = self._events
         if be.name != "c":
             from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
 
             f = be.rhs_attitude_fn(p) if y0.size == _NY else be.rhs_fn(p)
+            if self._tides is not None:
+                f = be.rhs_tidal_fn(p)
             return ScipyDop853(f, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0, events=evs)
         from . import steppers  # noqa: PLC0415 - loads ctypes wrappers only when integrating
 
         fn = be.rhs_attitude_ptr if y0.size == _NY else be.rhs_ptr
+        if self._tides is not None:
+            from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
+
+            fn = function_pointer(be.lib, f"f2bp_o{self._order}_rhs_tidal")
         mask = None
         if self._variational:
             from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
@@ -451,6 +484,11 @@ class Integrator:
                                  "at the new state,")
         self._stepper.reset(t, y)
         self._stm_t0 = float(t)
+
+    @property
+    def tides(self) -> Tides | None:
+        """The tide parameters (``tides=``), or None for the conservative flow."""
+        return self._tides
 
     @property
     def variational(self) -> bool:
@@ -713,6 +751,7 @@ def simulate(
     precision: str = "auto",
     sequence: str = "romberg",
     variational: bool = False,
+    tides: Tides | None = None,
 ) -> Solution:
     """Integrate the F2BP from ``z0`` at ``t0`` (default ``t_eval[0]``) and return the outputs
     at ``t_eval``: ``Integrator(z0, p, method, ..., attitude=reconstruct).propagate_grid(t_eval)``.
@@ -732,8 +771,9 @@ def simulate(
     ``progress``: True prints a progress line on stderr; a callable is called as
     ``progress(t, fraction)`` between chunks (raising KeyboardInterrupt there stops the run like
     Ctrl-C).  ``variational``: also integrate the state-transition matrix
-    ``dz(t)/dz(t0)`` (``Solution.stm``, dop853/gbs/rk4, C backend).  Other keywords: see
-    :class:`Integrator`.
+    ``dz(t)/dz(t0)`` (``Solution.stm``, dop853/gbs/rk4, C backend).  ``tides``: a
+    :class:`~.tides.Tides`, the constant-lag tidal torques (``rhs_tidal``).  Other keywords:
+    see :class:`Integrator`.
     """
     if method not in contract.METHODS:
         raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
@@ -746,5 +786,5 @@ def simulate(
                        events=events, backend=backend, R1_0=R1_0,
                        min_separation=min_separation, splitting_order=splitting_order,
                        precision=precision, sequence=sequence, max_steps=max_steps,
-                       variational=variational)
+                       variational=variational, tides=tides)
     return integ.propagate_grid(t_eval, progress=progress)

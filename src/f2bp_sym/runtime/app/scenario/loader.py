@@ -29,6 +29,7 @@ from .system import (
     resolve_masses,
     spin_spec,
 )
+from .tides import read_tides
 
 __all__ = [
     "LENGTH_UNITS",
@@ -50,7 +51,7 @@ TIME_UNITS = {
 }
 
 TOP_KEYS = {"name", "description", "order", "units", "system", "body1", "body2", "attitude",
-            "orbit", "time", "integrator", "output", "impact"}
+            "orbit", "time", "integrator", "output", "impact", "tides"}
 TABLE_KEYS = {
     "units": {"length", "mass", "time", "G"},
     "system": {"mass"},
@@ -231,11 +232,22 @@ def build_scenario(data: dict, *, source: str, text: str, default_name: str,
         f, f.table("integrator", False, TABLE_KEYS["integrator"]), period=period,
         radii=(bodies["body1"].bounding_radius, bodies["body2"].bounding_radius),
         separation=float(np.linalg.norm(Gamma)))
-    reconstruct = reconstruct_setting(f, f.table("output", False, TABLE_KEYS["output"]))
+    tides = read_tides(f, d)
+    out_table = f.table("output", False, TABLE_KEYS["output"])
+    # with [tides] the attitude is not integrated unless asked for (and then refused below)
+    reconstruct = reconstruct_setting(f, out_table) if tides is None or "reconstruct" in \
+        out_table else False
     impacts = read_impacts(f, d, period)
     if not reconstruct and any(s.at == "sidereal" or s.frame == "inertial" for s in impacts):
         raise f.err("impact: at = \"sidereal\" and frame = \"inertial\" need body 1's "
                     "attitude ([output] reconstruct = true)")
+
+    if tides is not None and integ.method == "splitting":
+        raise f.err("[tides]: integrator.method = \"splitting\" (symplectic) cannot integrate "
+                    "the dissipative tidal torques; use \"dop853\", \"gbs\" or \"rk4\"")
+    if tides is not None and reconstruct:
+        raise f.err("[tides] cannot be combined with [output] reconstruct = true (the "
+                    "attitude-augmented equations are conservative)")
 
     # state vector
     m = m1 * m2 / (m1 + m2)
@@ -253,7 +265,7 @@ def build_scenario(data: dict, *, source: str, text: str, default_name: str,
         Gamma=np.asarray(Gamma, float), velocity=np.asarray(vel, float), orbit=orb.info,
         period=period, duration=duration, t_eval=t_eval, method=integ.method, rtol=integ.rtol,
         atol=integ.atol, h=integ.h, backend=integ.backend, min_separation=integ.min_separation,
-        reconstruct=reconstruct, z0=z0, folder=folder, impacts=impacts)
+        reconstruct=reconstruct, z0=z0, folder=folder, impacts=impacts, tides=tides)
     if otype == "equilibrium":  # the solved state, and the time grid of its period
         new = equilibrium_start(scen)
         duration, t_eval = time_grid(f, f.table("time", True, TABLE_KEYS["time"]),

@@ -160,6 +160,8 @@ class Scenario:
     folder: Path | None = None
     #: the [[impact]] tables (:class:`~.impacts.ImpactSpec`), in time order
     impacts: tuple[Any, ...] = ()
+    #: the [tides] table (:class:`f2bp_sym.runtime.core.tides.Tides`), None if absent
+    tides: Any = None
 
     @property
     def m(self) -> float:
@@ -226,6 +228,8 @@ class Scenario:
         kw: dict[str, Any] = {"method": self.method, "backend": self.backend,
                               "reconstruct": self.reconstruct,
                               "min_separation": self.min_separation}
+        if self.tides is not None:
+            kw["tides"] = self.tides
         if self.method in FIXED_STEP:
             kw["h"] = self.h
         else:
