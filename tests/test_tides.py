@@ -274,6 +274,8 @@ def test_scenario_tides_table():
     sol = f2.simulate(z0, params, t_eval[:5], **kw)
     assert sol.status == "success"
     assert "tides" not in loads_scenario(SMALL).simulate_kwargs()
+    assert "tides       k2 = 1e-05, 2e-05; lag = 0.005, 0.01 rad" in scen.summary()
+    assert "tides " not in loads_scenario(SMALL).summary()
 
 
 @pytest.mark.parametrize("text,match", [

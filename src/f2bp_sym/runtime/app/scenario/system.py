@@ -316,6 +316,12 @@ class Scenario:
                     f"impactor momentum = {_vec(s.momentum)} {M} {L}/{T}, beta = {s.beta:g}")
             when = f"t = {s.time:.6g} {T}" + (f", then the next {s.at}" if s.at else "")
             lines.append(f"impact      {s.name}: {when}; {what} ({s.frame} frame)")
+        if self.tides is not None:  # the [tides] table (constant-lag torques)
+            tw = self.tides
+            width = "1e-3 n(t0)" if tw.sync_width is None else f"{tw.sync_width:.6g} rad/{T}"
+            lines.append(f"tides       k2 = {tw.k2[0]:g}, {tw.k2[1]:g}; lag = {tw.lag[0]:g}, "
+                         f"{tw.lag[1]:g} rad; radius = {tw.radius[0]:g}, {tw.radius[1]:g} {L}; "
+                         f"sync width {width} (energy dissipated, not conserved)")
         return "\n".join(lines)
 
 
