@@ -160,6 +160,8 @@ class Scenario:
     folder: Path | None = None
     #: the [[impact]] tables (:class:`~.impacts.ImpactSpec`), in time order
     impacts: tuple[Any, ...] = ()
+    #: the [tides] table (:class:`f2bp_sym.runtime.core.tides.Tides`), None if absent
+    tides: Any = None
 
     @property
     def m(self) -> float:
@@ -226,6 +228,8 @@ class Scenario:
         kw: dict[str, Any] = {"method": self.method, "backend": self.backend,
                               "reconstruct": self.reconstruct,
                               "min_separation": self.min_separation}
+        if self.tides is not None:
+            kw["tides"] = self.tides
         if self.method in FIXED_STEP:
             kw["h"] = self.h
         else:
@@ -312,6 +316,12 @@ class Scenario:
                     f"impactor momentum = {_vec(s.momentum)} {M} {L}/{T}, beta = {s.beta:g}")
             when = f"t = {s.time:.6g} {T}" + (f", then the next {s.at}" if s.at else "")
             lines.append(f"impact      {s.name}: {when}; {what} ({s.frame} frame)")
+        if self.tides is not None:  # the [tides] table (constant-lag torques)
+            tw = self.tides
+            width = "1e-3 n(t0)" if tw.sync_width is None else f"{tw.sync_width:.6g} rad/{T}"
+            lines.append(f"tides       k2 = {tw.k2[0]:g}, {tw.k2[1]:g}; lag = {tw.lag[0]:g}, "
+                         f"{tw.lag[1]:g} rad; radius = {tw.radius[0]:g}, {tw.radius[1]:g} {L}; "
+                         f"sync width {width} (energy dissipated, not conserved)")
         return "\n".join(lines)
 
 
