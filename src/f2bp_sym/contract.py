@@ -28,11 +28,13 @@ __all__ = [
     "EVENT_KINDS",
     "FUNCTIONS",
     "GAMMA",
+    "GM_SUN",
     "IMPACT_BLOCKS",
     "NIN_IMPACT",
     "METHODS",
     "NSTATE",
     "NSTATE_ATTITUDE",
+    "NSTATE_SOLAR",
     "NSTATE_VARIATIONAL",
     "PHI",
     "P",
@@ -42,11 +44,14 @@ __all__ = [
     "PI2",
     "R",
     "R1",
+    "RB",
     "R_IMP",
+    "SOLAR_BLOCKS",
     "STATE_BLOCKS",
     "STATUS_CODES",
     "STATUS_NAMES",
     "VARIATIONAL_BLOCKS",
+    "VB",
     "VELOCITY_BLOCKS",
     "Block",
     "Function",
@@ -119,6 +124,18 @@ NIN_IMPACT: int = IMPACT_BLOCKS[-1].stop
 #: slices of the impulse and its point in x
 DP: slice = IMPACT_BLOCKS[0].slice
 R_IMP: slice = IMPACT_BLOCKS[1].slice
+
+#: blocks appended to y = [z, R1] in the solar state y = [z, R1, rb, vb, GMsun] read by
+#: ``rhs_solar`` and ``energy_solar`` (derivation/solar.py): the barycentre's heliocentric
+#: position (from the Sun) and velocity, inertial frame, and the Sun's G M_sun (constant)
+SOLAR_BLOCKS: tuple[Block, ...] = _blocks(
+    (("rb", (3,)), ("vb", (3,)), ("GMsun", ())), NSTATE_ATTITUDE
+)
+NSTATE_SOLAR: int = SOLAR_BLOCKS[-1].stop
+#: slices of the heliocentric position, velocity and G M_sun in the solar state
+RB: slice = SOLAR_BLOCKS[0].slice
+VB: slice = SOLAR_BLOCKS[1].slice
+GM_SUN: slice = SOLAR_BLOCKS[2].slice
 
 
 def block(name: str) -> Block:
@@ -234,6 +251,19 @@ FUNCTIONS: dict[str, Function] = {
             NSTATE_VARIATIONAL,
             (NSTATE_VARIATIONAL,),
             "ydot = [zdot, J(z) Phi] for y = [z, Phi (21x21, row-major)], J = jacobian",
+        ),
+        Function(
+            "rhs_solar",
+            NSTATE_SOLAR,
+            (NSTATE_SOLAR,),
+            "ydot for y = [z, R1, rb, vb, GMsun] with the Sun's Hill quadrupole "
+            "(derivation/solar.py)",
+        ),
+        Function(
+            "energy_solar",
+            NSTATE_SOLAR,
+            (),
+            "H + V_ext (not conserved: the Sun moves) for y = [z, R1, rb, vb, GMsun]",
         ),
     )
 }

@@ -94,10 +94,13 @@ class Spec:
     program: tuple[tuple[sympy.Symbol, sympy.Expr], ...] = ()
     #: function -> the functions whose outputs it reads (as :func:`call_symbol` symbols)
     calls: Mapping[str, tuple[str, ...]] = dataclasses.field(default_factory=dict)
+    #: function -> its own input symbols (``nin`` of them), for a function whose input is not
+    #: the first ``nin`` entries of ``state`` (``rhs_solar``: y = [z, R1, rb, vb, GMsun])
+    inputs: Mapping[str, tuple[sympy.Symbol, ...]] = dataclasses.field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
         if key not in ("order", "state", "params", "functions", "param_index", "nparams",
-                       "program", "calls"):
+                       "program", "calls", "inputs"):
             raise KeyError(key)
         return getattr(self, key)
 
@@ -171,6 +174,7 @@ def make_spec(
     nparams: int | None = None,
     program: Sequence[tuple[sympy.Symbol | str, sympy.Expr]] = (),
     calls: Mapping[str, Sequence[str]] | None = None,
+    inputs: Mapping[str, Sequence[sympy.Symbol | str]] | None = None,
 ) -> Spec:
     """Build and check a :class:`Spec` from expressions in memory.
 
@@ -197,6 +201,10 @@ def make_spec(
     ``program`` is an ordered list of ``(symbol or name, expression)`` assignments; each
     expression reads state, parameters and earlier program names, and the functions may read
     any program name (each generated function evaluates the statements it needs, in order).
+
+    ``inputs[name]`` lists the input symbols (or names) of function ``name`` when they are not
+    the first ``nin`` entries of ``state`` (exactly ``nin`` of them; symbols of ``state`` keep
+    their meaning, the others are new and distinct from the parameters).
     """
     if isinstance(order, bool) or not isinstance(order, int) or order < 2:
         raise ValueError(f"order must be an integer >= 2, got {order!r}")
@@ -226,6 +234,8 @@ def make_spec(
     if len(set(all_names)) != len(all_names):
         raise ValueError("state and parameter names must be distinct")
     canonical = {s.name: s for s in state_syms + param_syms}
+    own_inputs = _check_inputs(names, dict(inputs or {}), known, canonical,
+                               {s.name for s in param_syms})
     prog: list[tuple[sympy.Symbol, sympy.Expr]] = []
     for pname, expr in raw_program:
         if not (pname.isidentifier() and pname.isascii()) or pname in canonical:
@@ -249,12 +259,17 @@ def make_spec(
         elif not exprs:
             raise ValueError(f"function {name!r} has no outputs")
         nin = function_nin(name)
-        if nin > len(state_syms):
+        visible = dict(canonical)
+        if name in own_inputs:
+            for sym in state_syms:
+                del visible[sym.name]
+            visible.update({sym.name: sym for sym in own_inputs[name]})
+        elif nin > len(state_syms):
             raise ValueError(f"function {name!r} reads {nin} state entries, the state has "
                              f"{len(state_syms)}")
-        visible = dict(canonical)
-        for sym in state_syms[nin:]:
-            del visible[sym.name]
+        else:
+            for sym in state_syms[nin:]:
+                del visible[sym.name]
         for callee in call_table.get(name, ()):
             n_callee = _size(CONTRACT_FUNCTIONS[callee][0]) if callee in CONTRACT_FUNCTIONS \
                 else len(raw[callee])
@@ -275,7 +290,29 @@ def make_spec(
         nparams=int(nparams),
         program=tuple(prog),
         calls=call_table,
+        inputs=own_inputs,
     )
+
+
+def _check_inputs(names: Sequence[str], inputs: Mapping[str, Sequence[sympy.Symbol | str]],
+                  known: Mapping[str, sympy.Symbol], canonical: Mapping[str, sympy.Symbol],
+                  param_names: set[str]) -> dict[str, tuple[sympy.Symbol, ...]]:
+    """``inputs`` as symbols: each a function of the spec with ``nin`` distinct inputs, the
+    state's symbols as in ``state``, the others not parameters."""
+    out: dict[str, tuple[sympy.Symbol, ...]] = {}
+    for name, items in inputs.items():
+        if name not in names:
+            raise ValueError(f"inputs: {name!r} is not a function of the spec")
+        syms = tuple(canonical.get(str(getattr(x, "name", x))) or _as_symbol(x, known)
+                     for x in items)
+        if len(syms) != function_nin(name) or len({x.name for x in syms}) != len(syms):
+            raise ValueError(f"inputs: {name!r} needs {function_nin(name)} distinct inputs, "
+                             f"got {len(syms)}")
+        clash = sorted(x.name for x in syms if x.name in param_names)
+        if clash:
+            raise ValueError(f"inputs: {name!r} reads parameters {clash} as inputs")
+        out[name] = syms
+    return out
 
 
 def _check_calls(names: Sequence[str], calls: Mapping[str, Sequence[str]]
@@ -364,7 +401,7 @@ def load_spec(path: Path | str) -> Spec:
     ]
     return make_spec(
         data["order"], data["state"], data["params"], functions, nparams=data.get("nparams"),
-        program=program, calls=data.get("calls"),
+        program=program, calls=data.get("calls"), inputs=data.get("inputs"),
     )
 
 
@@ -387,6 +424,18 @@ def program_closure(spec: Spec, exprs: Sequence[sympy.Expr]) -> list[tuple[sympy
             keep.add(k)
             stack.extend(x for x in spec.program[k][1].free_symbols if x in defined)
     return [spec.program[k] for k in sorted(keep)]
+
+
+def _extra_inputs(spec: Spec) -> list[sympy.Symbol]:
+    """Input symbols of functions with their own inputs that are not in ``spec.state``."""
+    seen = set(spec.state)
+    out = []
+    for syms in spec.inputs.values():
+        for x in syms:
+            if x not in seen:
+                seen.add(x)
+                out.append(x)
+    return out
 
 
 def _kernels(spec: Spec, names: Mapping[sympy.Symbol, str]) -> list[Kernel]:
@@ -446,7 +495,8 @@ def render_order(
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    names = code_names(spec.state, spec.params, spec.param_index)
+    names = code_names(tuple(spec.state) + tuple(_extra_inputs(spec)), spec.params,
+                       spec.param_index)
     kernels = _kernels(spec, names)
     order = spec.order
     prefix = f"f2bp_o{order}"
@@ -466,13 +516,15 @@ def render_order(
         "header": files["f2bp.h.jinja"],
     }
     state_index = {s: k for k, s in enumerate(spec.state)}
+    inputs_index = {f: {s: k for k, s in enumerate(syms)} for f, syms in spec.inputs.items()}
     param_index = dict(zip(spec.params, spec.param_index, strict=True))
     c_functions = [
-        c_function_context(k, f"{prefix}_{k.name}", state_index, param_index, names, max_statements,
-                           prefix=prefix)
+        c_function_context(k, f"{prefix}_{k.name}", inputs_index.get(k.name, state_index),
+                           param_index, names, max_statements, prefix=prefix)
         for k in kernels
     ]
-    np_functions = [numpy_function_context(k, state_index, param_index, names) for k in kernels]
+    np_functions = [numpy_function_context(k, inputs_index.get(k.name, state_index), param_index,
+                                           names) for k in kernels]
     jac = next(k for k in kernels if k.name == "jacobian")
     c_functions.append(variational_context(jac, prefix))
     np_functions.append(variational_context(jac, prefix))

@@ -10,6 +10,8 @@ names (``Vz``, ``Vz_a``, ``Vzz_a_b``, ``Hz_l``). ``state`` lists the 36 input na
 read by ``impact``, :mod:`.impact`); each function reads the first ``nin`` of them
 (:data:`f2bp_sym.contract.FUNCTIONS`). ``calls`` names, per function, the functions whose
 outputs it reads as symbols ``<function>__<k>`` (``rhs_attitude``: :mod:`.attitude`).
+``inputs`` names the inputs of the functions that do not read a prefix of ``state``
+(``rhs_solar`` and ``energy_solar``: ``y = [z, R1, rb, vb, GMsun]``, :mod:`.solar`).
 Expressions are written in ``sympy.srepr`` form over real symbols (docs/architecture.md). The
 file is deterministic.
 """
@@ -27,6 +29,7 @@ from .attitude import ATTITUDE_CALLS, attitude_rhs, call_symbol
 from .generic_potential import GenericSystem, derive_generic
 from .impact import impact_outputs
 from .potential_program import potential_program
+from .solar import ENERGY_SOLAR_CALLS, SOLAR_CALLS, SOLAR_INPUTS, energy_solar_outputs, solar_rhs
 
 
 def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
@@ -40,11 +43,16 @@ def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
         "velocities": g.velocity_outputs(),
         "rhs_attitude": attitude_rhs(),
         "impact": impact_outputs(g),
+        "rhs_solar": solar_rhs(),
+        "energy_solar": energy_solar_outputs(),
     }
 
 
 #: functions that read the outputs of other functions (:func:`.attitude.call_symbol`)
-CALLS: dict[str, tuple[str, ...]] = {"rhs_attitude": ATTITUDE_CALLS}
+CALLS: dict[str, tuple[str, ...]] = {"rhs_attitude": ATTITUDE_CALLS, "rhs_solar": SOLAR_CALLS,
+                                     "energy_solar": ENERGY_SOLAR_CALLS}
+#: functions whose inputs are not the first ``nin`` names of ``state``
+INPUTS: dict[str, list[sp.Symbol]] = {"rhs_solar": SOLAR_INPUTS, "energy_solar": SOLAR_INPUTS}
 
 
 def program_statements(order: int) -> list[tuple[sp.Symbol, sp.Expr]]:
@@ -67,7 +75,10 @@ def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
         known.add(sym)
     for name, exprs in funcs.items():
         used = set().union(*(e.free_symbols for e in exprs))
-        ok = known | set(s.X_IMPACT[: nin[name]]) | calls[name]
+        own = INPUTS[name] if name in INPUTS else s.X_IMPACT[: nin[name]]
+        if len(own) != nin[name]:
+            raise RuntimeError(f"{name} has {len(own)} inputs, the contract says {nin[name]}")
+        ok = known | set(own) | calls[name]
         unknown = sorted(x.name for x in used if x not in ok)
         if unknown:
             raise RuntimeError(f"{name} reads symbols defined nowhere: {unknown}")
@@ -93,6 +104,7 @@ def export_json(order: int, path: Path) -> Path:
         "program": [[sym.name, sp.srepr(e)] for sym, e in prog],
         "functions": {k: [sp.srepr(e) for e in v] for k, v in funcs.items()},
         "calls": {k: list(v) for k, v in CALLS.items()},
+        "inputs": {k: [x.name for x in v] for k, v in INPUTS.items()},
     }
     path.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
     return path
