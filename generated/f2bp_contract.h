@@ -13,6 +13,14 @@
 /* the variational state y = [z, Phi (NSTATE x NSTATE, row-major)] of rhs_variational */
 #define F2BP_NSTATE_VARIATIONAL 462
 #define F2BP_PHI_OFFSET 21
+/* the solar state y = [z, R1, rb, vb, GMsun] of rhs_solar and energy_solar */
+#define F2BP_NSTATE_SOLAR 37
+#define F2BP_RB_OFFSET 30
+#define F2BP_RB_SIZE 3
+#define F2BP_VB_OFFSET 33
+#define F2BP_VB_SIZE 3
+#define F2BP_GMSUN_OFFSET 36
+#define F2BP_GMSUN_SIZE 1
 
 /* blocks of z and y: first entry and number of entries (row-major) */
 #define F2BP_R_OFFSET 0

@@ -30,6 +30,10 @@
 #define F2BP_O4_IMPACT_NOUT 21
 #define F2BP_O4_RHS_VARIATIONAL_NIN 462
 #define F2BP_O4_RHS_VARIATIONAL_NOUT 462
+#define F2BP_O4_RHS_SOLAR_NIN 37
+#define F2BP_O4_RHS_SOLAR_NOUT 37
+#define F2BP_O4_ENERGY_SOLAR_NIN 37
+#define F2BP_O4_ENERGY_SOLAR_NOUT 1
 
 #ifdef __cplusplus
 extern "C" {
@@ -70,6 +74,14 @@ void f2bp_o4_impact_batch(long n, const double *z, const double *p, double *out)
 /* ydot = [zdot, J(z) Phi] for y = [z, Phi (21x21, row-major)], J = jacobian (462 inputs, 462 outputs) */
 void f2bp_o4_rhs_variational(const double *z, const double *p, double *out);
 void f2bp_o4_rhs_variational_batch(long n, const double *z, const double *p, double *out);
+
+/* ydot for y = [z, R1, rb, vb, GMsun] with the Sun's Hill quadrupole (derivation/solar.py) (37 inputs, 37 outputs) */
+void f2bp_o4_rhs_solar(const double *z, const double *p, double *out);
+void f2bp_o4_rhs_solar_batch(long n, const double *z, const double *p, double *out);
+
+/* H + V_ext (not conserved: the Sun moves) for y = [z, R1, rb, vb, GMsun] (37 inputs, 1 output) */
+void f2bp_o4_energy_solar(const double *z, const double *p, double *out);
+void f2bp_o4_energy_solar_batch(long n, const double *z, const double *p, double *out);
 
 #ifdef __cplusplus
 }

@@ -6164,3 +6164,232 @@ void f2bp_o5_rhs_variational_batch(long n, const double *restrict z, const doubl
             out + k * F2BP_O5_RHS_VARIATIONAL_NOUT);
     }
 }
+
+/*
+ * f2bp_o5_rhs_solar: ydot for y = [z, R1, rb, vb, GMsun] with the Sun's Hill quadrupole (derivation/solar.py) (37 outputs)
+ * evaluates f2bp_o5_rhs and f2bp_o5_velocities first, then operations: 411 (242 mul, 110 add, 42 sub, 6 div, 6 neg, 5 pow)
+ */
+void f2bp_o5_rhs_solar(const double *restrict z, const double *restrict p, double *restrict out)
+{
+    double c_rhs[21];
+    double c_velocities[9];
+    f2bp_o5_rhs(z, p, c_rhs);
+    f2bp_o5_velocities(z, p, c_velocities);
+    const double R_00 = z[0];
+    const double R_01 = z[1];
+    const double R_02 = z[2];
+    const double R_10 = z[3];
+    const double R_11 = z[4];
+    const double R_12 = z[5];
+    const double R_20 = z[6];
+    const double R_21 = z[7];
+    const double R_22 = z[8];
+    const double Gamma_x = z[15];
+    const double Gamma_y = z[16];
+    const double Gamma_z = z[17];
+    const double R1_00 = z[21];
+    const double R1_01 = z[22];
+    const double R1_02 = z[23];
+    const double R1_10 = z[24];
+    const double R1_11 = z[25];
+    const double R1_12 = z[26];
+    const double R1_20 = z[27];
+    const double R1_21 = z[28];
+    const double R1_22 = z[29];
+    const double rb_x = z[30];
+    const double rb_y = z[31];
+    const double rb_z = z[32];
+    const double vb_x = z[33];
+    const double vb_y = z[34];
+    const double vb_z = z[35];
+    const double GMsun = z[36];
+    const double m1 = p[1];
+    const double m2 = p[2];
+    const double I1_00 = p[3];
+    const double I1_01 = p[4];
+    const double I1_02 = p[5];
+    const double I1_11 = p[7];
+    const double I1_12 = p[8];
+    const double I1_22 = p[11];
+    const double I2_00 = p[12];
+    const double I2_01 = p[13];
+    const double I2_02 = p[14];
+    const double I2_11 = p[16];
+    const double I2_12 = p[17];
+    const double I2_22 = p[20];
+    const double x0 = -R1_00*rb_x - R1_10*rb_y - R1_20*rb_z;
+    const double x1 = -R1_01*rb_x - R1_11*rb_y - R1_21*rb_z;
+    const double x2 = -R1_02*rb_x - R1_12*rb_y - R1_22*rb_z;
+    const double x3 = R_00*x0 + R_10*x1 + R_20*x2;
+    const double x4 = I2_00*x3;
+    const double x5 = 3.0*x2;
+    const double x6 = R_01*x0 + R_11*x1 + R_21*x2;
+    const double x7 = I2_01*x6;
+    const double x8 = R_02*x0 + R_12*x1 + R_22*x2;
+    const double x9 = I2_02*x8;
+    const double x10 = 3.0*x4 + 3.0*x7 + 3.0*x9;
+    const double x11 = rb_x*rb_x + rb_y*rb_y + rb_z*rb_z;
+    const double x12 = GMsun/(x11*x11*sqrt(x11));
+    const double x13 = (1.0/2.0)*x12;
+    const double x14 = x13*(x10*x2 + x4*x5 + x5*x7 + x5*x9);
+    const double x15 = I2_01*x3;
+    const double x16 = I2_11*x6;
+    const double x17 = I2_12*x8;
+    const double x18 = 3.0*x15 + 3.0*x16 + 3.0*x17;
+    const double x19 = x13*(x15*x5 + x16*x5 + x17*x5 + x18*x2);
+    const double x20 = I2_02*x3;
+    const double x21 = I2_12*x6;
+    const double x22 = I2_22*x8;
+    const double x23 = 3.0*x20 + 3.0*x21 + 3.0*x22;
+    const double x24 = x13*(x2*x23 + x20*x5 + x21*x5 + x22*x5);
+    const double x25 = 3.0*x1;
+    const double x26 = x1*x10 + x25*x4 + x25*x7 + x25*x9;
+    const double x27 = R_20*x13;
+    const double x28 = x1*x18 + x15*x25 + x16*x25 + x17*x25;
+    const double x29 = R_21*x13;
+    const double x30 = x1*x23 + x20*x25 + x21*x25 + x22*x25;
+    const double x31 = R_22*x13;
+    const double x32 = 6.0*x0;
+    const double x33 = 6.0*x1;
+    const double x34 = 6.0*x2;
+    const double x35 = Gamma_x*x0 + Gamma_y*x1 + Gamma_z*x2;
+    const double x36 = m1*m2/(m1 + m2);
+    const double x37 = 3.0*x12*x35*x36;
+    const double x38 = 3.0*x3;
+    const double x39 = 3.0*x6;
+    const double x40 = 3.0*x8;
+    const double x41 = -Gamma_z*x37 + x13*(I1_02*x32 + I1_12*x33 + I1_22*x34) + x13*(R_20*x10 + R_21*x18 + R_22*x23 + x38*(I2_00*R_20 + I2_01*R_21 + I2_02*R_22) + x39*(I2_01*R_20 + I2_11*R_21 + I2_12*R_22) + x40*(I2_02*R_20 + I2_12*R_21 + I2_22*R_22));
+    const double x42 = -Gamma_y*x37 + x13*(I1_01*x32 + I1_11*x33 + I1_12*x34) + x13*(R_10*x10 + R_11*x18 + R_12*x23 + x38*(I2_00*R_10 + I2_01*R_11 + I2_02*R_12) + x39*(I2_01*R_10 + I2_11*R_11 + I2_12*R_12) + x40*(I2_02*R_10 + I2_12*R_11 + I2_22*R_12));
+    const double x43 = 3.0*x0;
+    const double x44 = x0*x10 + x4*x43 + x43*x7 + x43*x9;
+    const double x45 = x0*x18 + x15*x43 + x16*x43 + x17*x43;
+    const double x46 = x0*x23 + x20*x43 + x21*x43 + x22*x43;
+    const double x47 = -Gamma_x*x37 + x13*(I1_00*x32 + I1_01*x33 + I1_02*x34) + x13*(R_00*x10 + R_01*x18 + R_02*x23 + x38*(I2_00*R_00 + I2_01*R_01 + I2_02*R_02) + x39*(I2_01*R_00 + I2_11*R_01 + I2_12*R_02) + x40*(I2_02*R_00 + I2_12*R_01 + I2_22*R_02));
+    const double x48 = x13*x26;
+    const double x49 = R_01*x13;
+    const double x50 = x13*x30;
+    const double x51 = x13*x44;
+    const double x52 = x13*x45;
+    const double x53 = R_12*x13;
+    const double x54 = 2.0*x11;
+    const double x55 = x13*x36;
+    const double x56 = GMsun/(x11*sqrt(x11));
+    out[0] = c_rhs[0];
+    out[1] = c_rhs[1];
+    out[2] = c_rhs[2];
+    out[3] = c_rhs[3];
+    out[4] = c_rhs[4];
+    out[5] = c_rhs[5];
+    out[6] = c_rhs[6];
+    out[7] = c_rhs[7];
+    out[8] = c_rhs[8];
+    out[9] = R_10*x14 + R_11*x19 + R_12*x24 + c_rhs[9] + x1*x41 - x2*x42 - x26*x27 - x28*x29 - x30*x31;
+    out[10] = -R_00*x14 - R_01*x19 - R_02*x24 + c_rhs[10] - x0*x41 + x2*x47 + x27*x44 + x29*x45 + x31*x46;
+    out[11] = R_00*x48 + R_02*x50 - R_10*x51 - R_11*x52 + c_rhs[11] + x0*x42 - x1*x47 + x28*x49 - x46*x53;
+    out[12] = -R_02*x52 + R_11*x50 + R_21*x24 - R_22*x19 + c_rhs[12] - x28*x53 + x46*x49;
+    out[13] = -R_00*x13*x46 + R_02*x51 - R_10*x50 + R_12*x48 - R_20*x24 + R_22*x14 + c_rhs[13];
+    out[14] = R_00*x52 + R_10*x13*x28 - R_11*x48 + R_20*x19 - R_21*x14 + c_rhs[14] - x44*x49;
+    out[15] = c_rhs[15];
+    out[16] = c_rhs[16];
+    out[17] = c_rhs[17];
+    out[18] = c_rhs[18] + x55*(-Gamma_x*x54 + 6.0*x0*x35);
+    out[19] = c_rhs[19] + x55*(-Gamma_y*x54 + 6.0*x1*x35);
+    out[20] = c_rhs[20] + x55*(-Gamma_z*x54 + 6.0*x2*x35);
+    out[21] = R1_01*c_velocities[2] - R1_02*c_velocities[1];
+    out[22] = -R1_00*c_velocities[2] + R1_02*c_velocities[0];
+    out[23] = R1_00*c_velocities[1] - R1_01*c_velocities[0];
+    out[24] = R1_11*c_velocities[2] - R1_12*c_velocities[1];
+    out[25] = -R1_10*c_velocities[2] + R1_12*c_velocities[0];
+    out[26] = R1_10*c_velocities[1] - R1_11*c_velocities[0];
+    out[27] = R1_21*c_velocities[2] - R1_22*c_velocities[1];
+    out[28] = -R1_20*c_velocities[2] + R1_22*c_velocities[0];
+    out[29] = R1_20*c_velocities[1] - R1_21*c_velocities[0];
+    out[30] = vb_x;
+    out[31] = vb_y;
+    out[32] = vb_z;
+    out[33] = -rb_x*x56;
+    out[34] = -rb_y*x56;
+    out[35] = -rb_z*x56;
+    out[36] = 0.0;
+}
+
+/* f2bp_o5_rhs_solar for n states: n times the operations of f2bp_o5_rhs_solar */
+void f2bp_o5_rhs_solar_batch(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    long k;
+    for (k = 0; k < n; ++k) {
+        f2bp_o5_rhs_solar(z + k * F2BP_O5_RHS_SOLAR_NIN, p,
+            out + k * F2BP_O5_RHS_SOLAR_NOUT);
+    }
+}
+
+/*
+ * f2bp_o5_energy_solar: H + V_ext (not conserved: the Sun moves) for y = [z, R1, rb, vb, GMsun] (1 output)
+ * evaluates f2bp_o5_energy first, then operations: 120 (61 mul, 35 add, 10 sub, 8 pow, 3 div, 3 neg)
+ */
+void f2bp_o5_energy_solar(const double *restrict z, const double *restrict p, double *restrict out)
+{
+    double c_energy[1];
+    f2bp_o5_energy(z, p, c_energy);
+    const double R_00 = z[0];
+    const double R_01 = z[1];
+    const double R_02 = z[2];
+    const double R_10 = z[3];
+    const double R_11 = z[4];
+    const double R_12 = z[5];
+    const double R_20 = z[6];
+    const double R_21 = z[7];
+    const double R_22 = z[8];
+    const double Gamma_x = z[15];
+    const double Gamma_y = z[16];
+    const double Gamma_z = z[17];
+    const double R1_00 = z[21];
+    const double R1_01 = z[22];
+    const double R1_02 = z[23];
+    const double R1_10 = z[24];
+    const double R1_11 = z[25];
+    const double R1_12 = z[26];
+    const double R1_20 = z[27];
+    const double R1_21 = z[28];
+    const double R1_22 = z[29];
+    const double rb_x = z[30];
+    const double rb_y = z[31];
+    const double rb_z = z[32];
+    const double GMsun = z[36];
+    const double m1 = p[1];
+    const double m2 = p[2];
+    const double I1_00 = p[3];
+    const double I1_01 = p[4];
+    const double I1_02 = p[5];
+    const double I1_11 = p[7];
+    const double I1_12 = p[8];
+    const double I1_22 = p[11];
+    const double I2_00 = p[12];
+    const double I2_01 = p[13];
+    const double I2_02 = p[14];
+    const double I2_11 = p[16];
+    const double I2_12 = p[17];
+    const double I2_22 = p[20];
+    const double x0 = rb_x*rb_x + rb_y*rb_y + rb_z*rb_z;
+    const double x1 = -R1_00*rb_x - R1_10*rb_y - R1_20*rb_z;
+    const double x2 = -R1_01*rb_x - R1_11*rb_y - R1_21*rb_z;
+    const double x3 = -R1_02*rb_x - R1_12*rb_y - R1_22*rb_z;
+    const double x4 = (1.0/2.0)*GMsun/(x0*x0*sqrt(x0));
+    const double x5 = R_00*x1 + R_10*x2 + R_20*x3;
+    const double x6 = R_01*x1 + R_11*x2 + R_21*x3;
+    const double x7 = R_02*x1 + R_12*x2 + R_22*x3;
+    const double x8 = Gamma_x*x1 + Gamma_y*x2 + Gamma_z*x3;
+    out[0] = c_energy[0] - m1*m2*x4*(-x0*(Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z) + 3.0*(x8*x8))/(m1 + m2) + x4*(-x0*(I1_00 + I1_11 + I1_22) + 3.0*x1*(I1_00*x1 + I1_01*x2 + I1_02*x3) + 3.0*x2*(I1_01*x1 + I1_11*x2 + I1_12*x3) + 3.0*x3*(I1_02*x1 + I1_12*x2 + I1_22*x3)) + x4*(-x0*(I2_00 + I2_11 + I2_22) + 3.0*x5*(I2_00*x5 + I2_01*x6 + I2_02*x7) + 3.0*x6*(I2_01*x5 + I2_11*x6 + I2_12*x7) + 3.0*x7*(I2_02*x5 + I2_12*x6 + I2_22*x7));
+}
+
+/* f2bp_o5_energy_solar for n states: n times the operations of f2bp_o5_energy_solar */
+void f2bp_o5_energy_solar_batch(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    long k;
+    for (k = 0; k < n; ++k) {
+        f2bp_o5_energy_solar(z + k * F2BP_O5_ENERGY_SOLAR_NIN, p,
+            out + k * F2BP_O5_ENERGY_SOLAR_NOUT);
+    }
+}

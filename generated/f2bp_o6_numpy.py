@@ -14,7 +14,7 @@ ORDER = 6
 NSTATE = 21
 NSTATE_ATTITUDE = 30
 NPARAMS = 187
-FUNCTIONS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational")
+FUNCTIONS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_solar", "energy_solar")
 INPUT_LENGTHS = {
     "rhs": 21,
     "jacobian": 21,
@@ -25,6 +25,8 @@ INPUT_LENGTHS = {
     "rhs_attitude": 30,
     "impact": 36,
     "rhs_variational": 462,
+    "rhs_solar": 37,
+    "energy_solar": 37,
 }
 OUTPUT_SHAPES = {
     "rhs": (21,),
@@ -36,9 +38,11 @@ OUTPUT_SHAPES = {
     "rhs_attitude": (30,),
     "impact": (21,),
     "rhs_variational": (462,),
+    "rhs_solar": (37,),
+    "energy_solar": (),
 }
 
-__all__ = ["ORDER", "NSTATE", "NSTATE_ATTITUDE", "NPARAMS", "FUNCTIONS", "INPUT_LENGTHS", "OUTPUT_SHAPES", "rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational"]
+__all__ = ["ORDER", "NSTATE", "NSTATE_ATTITUDE", "NPARAMS", "FUNCTIONS", "INPUT_LENGTHS", "OUTPUT_SHAPES", "rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_solar", "energy_solar"]
 
 
 def _inputs(z: np.ndarray, p: np.ndarray, nin: int) -> tuple[np.ndarray, np.ndarray]:
@@ -9322,4 +9326,213 @@ def rhs_variational(z: np.ndarray, p: np.ndarray) -> np.ndarray:
     jac = jacobian(z[..., :n], p)
     phi = z[..., 21:].reshape(z.shape[:-1] + (n, n))
     out[..., 21:] = np.matmul(jac, phi).reshape(z.shape[:-1] + (n * n,))
+    return out
+
+
+def rhs_solar(z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """ydot for y = [z, R1, rb, vb, GMsun] with the Sun's Hill quadrupole (derivation/solar.py).
+
+    Returns shape (37,) for one state, (n, 37) for n states.
+    Evaluates rhs and velocities first, then operations: 411 (242 mul, 110 add, 42 sub, 6 div, 6 neg, 5 pow).
+    """
+    z, p = _inputs(z, p, 37)
+    c_rhs = rhs(z[..., :21], p).reshape(z.shape[:-1] + (21,))
+    c_velocities = velocities(z[..., :21], p).reshape(z.shape[:-1] + (9,))
+    R_00 = z[..., 0]
+    R_01 = z[..., 1]
+    R_02 = z[..., 2]
+    R_10 = z[..., 3]
+    R_11 = z[..., 4]
+    R_12 = z[..., 5]
+    R_20 = z[..., 6]
+    R_21 = z[..., 7]
+    R_22 = z[..., 8]
+    Gamma_x = z[..., 15]
+    Gamma_y = z[..., 16]
+    Gamma_z = z[..., 17]
+    R1_00 = z[..., 21]
+    R1_01 = z[..., 22]
+    R1_02 = z[..., 23]
+    R1_10 = z[..., 24]
+    R1_11 = z[..., 25]
+    R1_12 = z[..., 26]
+    R1_20 = z[..., 27]
+    R1_21 = z[..., 28]
+    R1_22 = z[..., 29]
+    rb_x = z[..., 30]
+    rb_y = z[..., 31]
+    rb_z = z[..., 32]
+    vb_x = z[..., 33]
+    vb_y = z[..., 34]
+    vb_z = z[..., 35]
+    GMsun = z[..., 36]
+    m1 = p[1]
+    m2 = p[2]
+    I1_00 = p[3]
+    I1_01 = p[4]
+    I1_02 = p[5]
+    I1_11 = p[7]
+    I1_12 = p[8]
+    I1_22 = p[11]
+    I2_00 = p[12]
+    I2_01 = p[13]
+    I2_02 = p[14]
+    I2_11 = p[16]
+    I2_12 = p[17]
+    I2_22 = p[20]
+    x0 = -R1_00*rb_x - R1_10*rb_y - R1_20*rb_z
+    x1 = -R1_01*rb_x - R1_11*rb_y - R1_21*rb_z
+    x2 = -R1_02*rb_x - R1_12*rb_y - R1_22*rb_z
+    x3 = R_00*x0 + R_10*x1 + R_20*x2
+    x4 = I2_00*x3
+    x5 = 3.0*x2
+    x6 = R_01*x0 + R_11*x1 + R_21*x2
+    x7 = I2_01*x6
+    x8 = R_02*x0 + R_12*x1 + R_22*x2
+    x9 = I2_02*x8
+    x10 = 3.0*x4 + 3.0*x7 + 3.0*x9
+    x11 = rb_x*rb_x + rb_y*rb_y + rb_z*rb_z
+    x12 = GMsun/(x11*x11*np.sqrt(x11))
+    x13 = (1.0/2.0)*x12
+    x14 = x13*(x10*x2 + x4*x5 + x5*x7 + x5*x9)
+    x15 = I2_01*x3
+    x16 = I2_11*x6
+    x17 = I2_12*x8
+    x18 = 3.0*x15 + 3.0*x16 + 3.0*x17
+    x19 = x13*(x15*x5 + x16*x5 + x17*x5 + x18*x2)
+    x20 = I2_02*x3
+    x21 = I2_12*x6
+    x22 = I2_22*x8
+    x23 = 3.0*x20 + 3.0*x21 + 3.0*x22
+    x24 = x13*(x2*x23 + x20*x5 + x21*x5 + x22*x5)
+    x25 = 3.0*x1
+    x26 = x1*x10 + x25*x4 + x25*x7 + x25*x9
+    x27 = R_20*x13
+    x28 = x1*x18 + x15*x25 + x16*x25 + x17*x25
+    x29 = R_21*x13
+    x30 = x1*x23 + x20*x25 + x21*x25 + x22*x25
+    x31 = R_22*x13
+    x32 = 6.0*x0
+    x33 = 6.0*x1
+    x34 = 6.0*x2
+    x35 = Gamma_x*x0 + Gamma_y*x1 + Gamma_z*x2
+    x36 = m1*m2/(m1 + m2)
+    x37 = 3.0*x12*x35*x36
+    x38 = 3.0*x3
+    x39 = 3.0*x6
+    x40 = 3.0*x8
+    x41 = -Gamma_z*x37 + x13*(I1_02*x32 + I1_12*x33 + I1_22*x34) + x13*(R_20*x10 + R_21*x18 + R_22*x23 + x38*(I2_00*R_20 + I2_01*R_21 + I2_02*R_22) + x39*(I2_01*R_20 + I2_11*R_21 + I2_12*R_22) + x40*(I2_02*R_20 + I2_12*R_21 + I2_22*R_22))
+    x42 = -Gamma_y*x37 + x13*(I1_01*x32 + I1_11*x33 + I1_12*x34) + x13*(R_10*x10 + R_11*x18 + R_12*x23 + x38*(I2_00*R_10 + I2_01*R_11 + I2_02*R_12) + x39*(I2_01*R_10 + I2_11*R_11 + I2_12*R_12) + x40*(I2_02*R_10 + I2_12*R_11 + I2_22*R_12))
+    x43 = 3.0*x0
+    x44 = x0*x10 + x4*x43 + x43*x7 + x43*x9
+    x45 = x0*x18 + x15*x43 + x16*x43 + x17*x43
+    x46 = x0*x23 + x20*x43 + x21*x43 + x22*x43
+    x47 = -Gamma_x*x37 + x13*(I1_00*x32 + I1_01*x33 + I1_02*x34) + x13*(R_00*x10 + R_01*x18 + R_02*x23 + x38*(I2_00*R_00 + I2_01*R_01 + I2_02*R_02) + x39*(I2_01*R_00 + I2_11*R_01 + I2_12*R_02) + x40*(I2_02*R_00 + I2_12*R_01 + I2_22*R_02))
+    x48 = x13*x26
+    x49 = R_01*x13
+    x50 = x13*x30
+    x51 = x13*x44
+    x52 = x13*x45
+    x53 = R_12*x13
+    x54 = 2.0*x11
+    x55 = x13*x36
+    x56 = GMsun/(x11*np.sqrt(x11))
+    out = np.zeros(z.shape[:-1] + (37,))
+    out[..., 0] = c_rhs[..., 0]
+    out[..., 1] = c_rhs[..., 1]
+    out[..., 2] = c_rhs[..., 2]
+    out[..., 3] = c_rhs[..., 3]
+    out[..., 4] = c_rhs[..., 4]
+    out[..., 5] = c_rhs[..., 5]
+    out[..., 6] = c_rhs[..., 6]
+    out[..., 7] = c_rhs[..., 7]
+    out[..., 8] = c_rhs[..., 8]
+    out[..., 9] = R_10*x14 + R_11*x19 + R_12*x24 + c_rhs[..., 9] + x1*x41 - x2*x42 - x26*x27 - x28*x29 - x30*x31
+    out[..., 10] = -R_00*x14 - R_01*x19 - R_02*x24 + c_rhs[..., 10] - x0*x41 + x2*x47 + x27*x44 + x29*x45 + x31*x46
+    out[..., 11] = R_00*x48 + R_02*x50 - R_10*x51 - R_11*x52 + c_rhs[..., 11] + x0*x42 - x1*x47 + x28*x49 - x46*x53
+    out[..., 12] = -R_02*x52 + R_11*x50 + R_21*x24 - R_22*x19 + c_rhs[..., 12] - x28*x53 + x46*x49
+    out[..., 13] = -R_00*x13*x46 + R_02*x51 - R_10*x50 + R_12*x48 - R_20*x24 + R_22*x14 + c_rhs[..., 13]
+    out[..., 14] = R_00*x52 + R_10*x13*x28 - R_11*x48 + R_20*x19 - R_21*x14 + c_rhs[..., 14] - x44*x49
+    out[..., 15] = c_rhs[..., 15]
+    out[..., 16] = c_rhs[..., 16]
+    out[..., 17] = c_rhs[..., 17]
+    out[..., 18] = c_rhs[..., 18] + x55*(-Gamma_x*x54 + 6.0*x0*x35)
+    out[..., 19] = c_rhs[..., 19] + x55*(-Gamma_y*x54 + 6.0*x1*x35)
+    out[..., 20] = c_rhs[..., 20] + x55*(-Gamma_z*x54 + 6.0*x2*x35)
+    out[..., 21] = R1_01*c_velocities[..., 2] - R1_02*c_velocities[..., 1]
+    out[..., 22] = -R1_00*c_velocities[..., 2] + R1_02*c_velocities[..., 0]
+    out[..., 23] = R1_00*c_velocities[..., 1] - R1_01*c_velocities[..., 0]
+    out[..., 24] = R1_11*c_velocities[..., 2] - R1_12*c_velocities[..., 1]
+    out[..., 25] = -R1_10*c_velocities[..., 2] + R1_12*c_velocities[..., 0]
+    out[..., 26] = R1_10*c_velocities[..., 1] - R1_11*c_velocities[..., 0]
+    out[..., 27] = R1_21*c_velocities[..., 2] - R1_22*c_velocities[..., 1]
+    out[..., 28] = -R1_20*c_velocities[..., 2] + R1_22*c_velocities[..., 0]
+    out[..., 29] = R1_20*c_velocities[..., 1] - R1_21*c_velocities[..., 0]
+    out[..., 30] = vb_x
+    out[..., 31] = vb_y
+    out[..., 32] = vb_z
+    out[..., 33] = -rb_x*x56
+    out[..., 34] = -rb_y*x56
+    out[..., 35] = -rb_z*x56
+    return out
+
+
+def energy_solar(z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """H + V_ext (not conserved: the Sun moves) for y = [z, R1, rb, vb, GMsun].
+
+    Returns shape () for one state, (n,) for n states.
+    Evaluates energy first, then operations: 120 (61 mul, 35 add, 10 sub, 8 pow, 3 div, 3 neg).
+    """
+    z, p = _inputs(z, p, 37)
+    c_energy = energy(z[..., :21], p).reshape(z.shape[:-1] + (1,))
+    R_00 = z[..., 0]
+    R_01 = z[..., 1]
+    R_02 = z[..., 2]
+    R_10 = z[..., 3]
+    R_11 = z[..., 4]
+    R_12 = z[..., 5]
+    R_20 = z[..., 6]
+    R_21 = z[..., 7]
+    R_22 = z[..., 8]
+    Gamma_x = z[..., 15]
+    Gamma_y = z[..., 16]
+    Gamma_z = z[..., 17]
+    R1_00 = z[..., 21]
+    R1_01 = z[..., 22]
+    R1_02 = z[..., 23]
+    R1_10 = z[..., 24]
+    R1_11 = z[..., 25]
+    R1_12 = z[..., 26]
+    R1_20 = z[..., 27]
+    R1_21 = z[..., 28]
+    R1_22 = z[..., 29]
+    rb_x = z[..., 30]
+    rb_y = z[..., 31]
+    rb_z = z[..., 32]
+    GMsun = z[..., 36]
+    m1 = p[1]
+    m2 = p[2]
+    I1_00 = p[3]
+    I1_01 = p[4]
+    I1_02 = p[5]
+    I1_11 = p[7]
+    I1_12 = p[8]
+    I1_22 = p[11]
+    I2_00 = p[12]
+    I2_01 = p[13]
+    I2_02 = p[14]
+    I2_11 = p[16]
+    I2_12 = p[17]
+    I2_22 = p[20]
+    x0 = rb_x*rb_x + rb_y*rb_y + rb_z*rb_z
+    x1 = -R1_00*rb_x - R1_10*rb_y - R1_20*rb_z
+    x2 = -R1_01*rb_x - R1_11*rb_y - R1_21*rb_z
+    x3 = -R1_02*rb_x - R1_12*rb_y - R1_22*rb_z
+    x4 = (1.0/2.0)*GMsun/(x0*x0*np.sqrt(x0))
+    x5 = R_00*x1 + R_10*x2 + R_20*x3
+    x6 = R_01*x1 + R_11*x2 + R_21*x3
+    x7 = R_02*x1 + R_12*x2 + R_22*x3
+    x8 = Gamma_x*x1 + Gamma_y*x2 + Gamma_z*x3
+    out = np.zeros(z.shape[:-1])
+    out[...] = c_energy[..., 0] - m1*m2*x4*(-x0*(Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z) + 3.0*(x8*x8))/(m1 + m2) + x4*(-x0*(I1_00 + I1_11 + I1_22) + 3.0*x1*(I1_00*x1 + I1_01*x2 + I1_02*x3) + 3.0*x2*(I1_01*x1 + I1_11*x2 + I1_12*x3) + 3.0*x3*(I1_02*x1 + I1_12*x2 + I1_22*x3)) + x4*(-x0*(I2_00 + I2_11 + I2_22) + 3.0*x5*(I2_00*x5 + I2_01*x6 + I2_02*x7) + 3.0*x6*(I2_01*x5 + I2_11*x6 + I2_12*x7) + 3.0*x7*(I2_02*x5 + I2_12*x6 + I2_22*x7))
     return out

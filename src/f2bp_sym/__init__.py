@@ -43,6 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getat
     from .runtime.core.integrator import Integrator, simulate
     from .runtime.core.orbit import orbit_elements
     from .runtime.core.solution import Solution
+    from .runtime.core.sun import Sun
 
 __all__ = [
     "METHODS",
@@ -55,6 +56,7 @@ __all__ = [
     "inertia_integrals",
     "Params",
     "Solution",
+    "Sun",
     "casimir",
     "energy",
     "equilibrium_family",
@@ -86,6 +88,7 @@ _LAZY = {
     "linearise": "f2bp_sym.runtime.analysis.linearisation",
     "kinetic_impact": "f2bp_sym.runtime.core.impact",
     "orbit_elements": "f2bp_sym.runtime.core.orbit",
+    "Sun": "f2bp_sym.runtime.core.sun",
 }
 
 

@@ -526,8 +526,12 @@ def render_order(
     np_functions = [numpy_function_context(k, inputs_index.get(k.name, state_index), param_index,
                                            names) for k in kernels]
     jac = next(k for k in kernels if k.name == "jacobian")
-    c_functions.append(variational_context(jac, prefix))
-    np_functions.append(variational_context(jac, prefix))
+    # rhs_variational takes its place in the contract's order (functions after it follow it)
+    contract_order = list(CONTRACT_FUNCTIONS)
+    where = sum(1 for k in kernels if k.name in CONTRACT_FUNCTIONS
+                and contract_order.index(k.name) < contract_order.index(VARIATIONAL))
+    c_functions.insert(where, variational_context(jac, prefix))
+    np_functions.insert(where, variational_context(jac, prefix))
     written = []
     for template, context in (
         ("f2bp.c.jinja", {"functions": c_functions}),
@@ -601,6 +605,8 @@ def contract_context() -> dict[str, Any]:
         "nstate_attitude": contract.NSTATE_ATTITUDE,
         "nstate_variational": contract.NSTATE_VARIATIONAL,
         "phi_offset": contract.PHI.start,
+        "nstate_solar": contract.NSTATE_SOLAR,
+        "solar_blocks": blocks(contract.SOLAR_BLOCKS),
         "state_blocks": blocks(contract.STATE_BLOCKS + contract.ATTITUDE_BLOCKS),
         "param_blocks": blocks(contract.PARAM_BLOCKS),
         "param_fixed": contract.PARAM_FIXED,

@@ -51,6 +51,15 @@ with the generated ``rhs_variational``; the error norm of dop853/gbs runs over z
 the method's own discrete derivative of that step sequence (``Solution.stm``).  Assigning
 ``.z`` restarts Phi at the identity (the STM from the new state).
 
+Solar gravity (``sun=Sun(...)``, :mod:`.sun`; dop853, gbs and rk4): the C loop integrates
+``y = [z, R1, rb, vb, GMsun]`` (37 doubles, :data:`f2bp_sym.contract.SOLAR_BLOCKS`) with the
+generated ``rhs_solar`` (derivation/solar.py): the barycentre's heliocentric Kepler orbit,
+started from the Sun's elements at t0, and the Sun's Hill quadrupole on the mutual orbit and
+on both attitudes.  R1 is carried (the Sun breaks the rotational symmetry; ``R1_0`` is body 1's
+attitude in the frame of the elements).  The splitting method integrates the isolated pair and
+refuses a Sun.  The right-hand side depends on time through the Sun: H, the Casimir and
+``H + V_ext`` are not conserved (:class:`Solution`, docs/solar.md).
+
 Tolerances: ``rtol``/``atol`` belong to the adaptive methods (dop853, gbs) only; rk4 and
 splitting take the step ``h`` and refuse tolerances.  ``rtol`` below what double precision can
 reach is refused (:data:`RTOL_MIN_PLAIN` for plain arithmetic, :data:`RTOL_MIN_COMPENSATED` for
@@ -83,6 +92,7 @@ from .checks import (
 from .errors import F2BPExpansionWarning, F2BPInputError
 from .events import Event, EventRecord
 from .solution import Solution
+from .sun import Sun
 
 __all__ = ["RTOL_MIN_COMPENSATED", "RTOL_MIN_PLAIN", "STATUSES", "VARIATIONAL_METHODS",
            "Integrator", "simulate"]
@@ -100,6 +110,7 @@ _NZ = contract.NSTATE
 _NY = contract.NSTATE_ATTITUDE
 _NV = contract.NSTATE_VARIATIONAL
 _PHI = contract.PHI
+_NS = contract.NSTATE_SOLAR
 #: methods that integrate the variational equations (``variational=True``)
 VARIATIONAL_METHODS = ("dop853", "gbs", "rk4")
 #: default tolerances of the adaptive methods (``rtol=None``/``atol=None`` select them)
@@ -178,7 +189,10 @@ class Integrator:
     ``precision`` (dop853: ``"auto"``, ``"plain"``, ``"compensated"``), ``sequence`` (gbs:
     ``"romberg"``, ``"bulirsch"``, ``"harmonic"``), ``max_steps`` (per propagate call),
     ``variational`` (integrate the state-transition matrix with z: dop853, gbs, rk4 on the C
-    backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``).
+    backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``), ``sun`` (a
+    :class:`~.sun.Sun`: solar gravity, dop853/gbs/rk4, carries R1; a vector ``atol`` then has
+    ``NSTATE_SOLAR`` = 37 entries, ``[z, R1, rb, vb, GMsun]``; ``.heliocentric`` and
+    ``Solution.solar``).
 
     Expansion limit: when ``p`` carries the bounding radii (``p.radii``) and ``min_separation``
     is not ``"radii"``, the first fall of ``|Gamma|`` below ``r1 + r2`` (an internal,
@@ -206,6 +220,7 @@ class Integrator:
         sequence: str = "romberg",
         max_steps: int = 10_000_000,
         variational: bool = False,
+        sun: Sun | None = None,
     ) -> None:
         if method not in contract.METHODS:
             raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
@@ -235,8 +250,23 @@ class Integrator:
                 raise F2BPInputError(
                     f"variational=True needs backend='c' (the C loop), got backend={backend!r}"
                 )
+        if sun is not None:
+            if not isinstance(sun, Sun):
+                raise F2BPInputError(f"sun must be an f2bp_sym.Sun (or None), got {sun!r}")
+            if method == "splitting":
+                raise F2BPInputError(
+                    "sun=...: the splitting method integrates the isolated pair's Hamiltonian "
+                    "(autonomous, rotation invariant) and cannot take the Sun's time-dependent "
+                    "tide; use method 'dop853', 'gbs' or 'rk4'"
+                )
+            if variational:
+                raise F2BPInputError("sun=... cannot be combined with variational=True")
+            self._attitude = True
+        self._sun = sun
         carries_R1 = self._attitude or method == "splitting"
         dim = _NY if self._attitude and method != "splitting" else _NZ
+        if sun is not None:
+            dim = _NS
         if method in _ADAPTIVE:
             rtol = check_positive("rtol", DEFAULT_RTOL if rtol is None else rtol)
             atol = check_atol(DEFAULT_ATOL if atol is None else atol, dim)
@@ -355,6 +385,9 @@ class Integrator:
                        f"'auto')")
                 )
         y0 = np.concatenate([z0, r1.ravel()]) if dim == _NY else z0
+        if sun is not None:
+            rb, vb = sun.state(t0)
+            y0 = np.concatenate([z0, r1.ravel(), rb, vb, [sun.GM]])
         if variational:
             y0 = np.concatenate([z0, np.eye(_NZ).ravel()])
         self._stepper = self._make_stepper(method, y0, t0, rtol=rtol, atol=atol, h=h,
@@ -386,6 +419,9 @@ class Integrator:
             from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
 
             f = be.rhs_attitude_fn(p) if y0.size == _NY else be.rhs_fn(p)
+            if self._sun is not None:
+                solar = be.module.rhs_solar
+                f = lambda y: np.asarray(solar(y, p), dtype=np.float64)  # noqa: E731
             return ScipyDop853(f, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0, events=evs)
         from . import steppers  # noqa: PLC0415 - loads ctypes wrappers only when integrating
 
@@ -400,6 +436,10 @@ class Integrator:
             mask[:_NZ] = 1
             if np.ndim(atol) > 0:  # the entries of Phi are outside the norm: any value
                 atol = np.concatenate([atol, np.ones(_NV - _NZ)])
+        if self._sun is not None:
+            from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
+
+            fn = function_pointer(be.lib, f"f2bp_o{self._order}_rhs_solar")
         if method == "dop853":
             return steppers.Dop853(be.lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0,
                                    precision=precision, events=evs, error_mask=mask)
@@ -451,6 +491,20 @@ class Integrator:
                                  "at the new state,")
         self._stepper.reset(t, y)
         self._stm_t0 = float(t)
+
+    @property
+    def sun(self) -> Sun | None:
+        """The :class:`~.sun.Sun` of a solar-gravity run, else None."""
+        return self._sun
+
+    @property
+    def heliocentric(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The barycentre's current heliocentric position and velocity (copies) with the Sun,
+        else None."""
+        if self._sun is None:
+            return None
+        y = self._stepper.current()[1]
+        return y[contract.RB].copy(), y[contract.VB].copy()
 
     @property
     def variational(self) -> bool:
@@ -521,6 +575,7 @@ class Integrator:
         t_start = self.t
         t_eval, _ = check_times(t_eval, t_start)
         z_start = self.z
+        y_start = np.array(self._stepper.current()[1], dtype=np.float64)
         before = self.stats
         nrec = len(self._records)
         yout, n, status, message = self._propagate(t_eval, progress, max_steps)
@@ -557,6 +612,10 @@ class Integrator:
             events=tuple(self._records[nrec:]),
             stm=stm,
             stm_t0=self._stm_t0 if self._variational else None,
+            solar=(np.ascontiguousarray(rows[:, contract.NSTATE_ATTITUDE:_NS])
+                   if self._sun is not None else None),
+            solar0=y_start[contract.NSTATE_ATTITUDE:_NS] if self._sun is not None else None,
+            R1_0=y_start[contract.R1].reshape(3, 3) if self._sun is not None else None,
         )
 
     def _propagate(self, t_eval: np.ndarray, progress, max_steps: int | None
@@ -713,6 +772,7 @@ def simulate(
     precision: str = "auto",
     sequence: str = "romberg",
     variational: bool = False,
+    sun: Sun | None = None,
 ) -> Solution:
     """Integrate the F2BP from ``z0`` at ``t0`` (default ``t_eval[0]``) and return the outputs
     at ``t_eval``: ``Integrator(z0, p, method, ..., attitude=reconstruct).propagate_grid(t_eval)``.
@@ -732,7 +792,9 @@ def simulate(
     ``progress``: True prints a progress line on stderr; a callable is called as
     ``progress(t, fraction)`` between chunks (raising KeyboardInterrupt there stops the run like
     Ctrl-C).  ``variational``: also integrate the state-transition matrix
-    ``dz(t)/dz(t0)`` (``Solution.stm``, dop853/gbs/rk4, C backend).  Other keywords: see
+    ``dz(t)/dz(t0)`` (``Solution.stm``, dop853/gbs/rk4, C backend).  ``sun``: solar gravity
+    (a :class:`~f2bp_sym.Sun`; dop853/gbs/rk4; ``Solution.R1`` and ``Solution.solar``).
+    Other keywords: see
     :class:`Integrator`.
     """
     if method not in contract.METHODS:
@@ -746,5 +808,5 @@ def simulate(
                        events=events, backend=backend, R1_0=R1_0,
                        min_separation=min_separation, splitting_order=splitting_order,
                        precision=precision, sequence=sequence, max_steps=max_steps,
-                       variational=variational)
+                       variational=variational, sun=sun)
     return integ.propagate_grid(t_eval, progress=progress)

@@ -203,6 +203,15 @@ class Solution:
     outputs of ``|X(t) - X(t0)| / |X(t0)|`` (absolute when ``X(t0) = 0``; X(t0) at ``z0``),
     ``orthogonality_error`` = max over the outputs of ``max |R^T R - I|``, and with R1:
     ``R1_orthogonality_error``; NaN when there are no outputs.
+
+    Solar gravity (``Integrator(..., sun=Sun(...))``, docs/solar.md): ``solar`` (n, 7) holds
+    ``[rb, vb, GMsun]`` (the barycentre's heliocentric position and velocity, the Sun's GM) at
+    each output and ``solar0`` at the start; the Sun's tide exchanges energy and angular
+    momentum with the pair, so H and C are *not* conserved and ``energy_rel_drift`` /
+    ``casimir_rel_drift`` then measure the Sun's effect plus the integration error.
+    :attr:`energy_solar` is ``H + V_ext`` (the generated ``energy_solar``), not conserved either:
+    it changes by ``dV_ext/drb . vb`` (the Sun's motion), which the diagnostics report as
+    ``energy_solar_rel_change`` (relative to its value at the start).
     """
 
     def __init__(
@@ -225,6 +234,9 @@ class Solution:
         events: Sequence[Any] = (),
         stm: np.ndarray | None = None,
         stm_t0: float | None = None,
+        solar: np.ndarray | None = None,
+        solar0: np.ndarray | None = None,
+        R1_0: np.ndarray | None = None,
     ) -> None:
         self.t = t
         self.z = z
@@ -246,6 +258,11 @@ class Solution:
             raise F2BPInputError(f"stm must have shape ({np.shape(z)[0]}, {contract.NSTATE}, "
                                  f"{contract.NSTATE}) to match z, got {np.shape(stm)}")
         self.stm = stm
+        #: [rb, vb, GMsun] at each output (n, 7) and at the start (7,), with the Sun; else None
+        self.solar = solar
+        self.solar0 = solar0
+        #: R1 at the start (with the Sun; the row of energy_solar at z0)
+        self.R1_0 = R1_0
         #: the time where the STM is the identity (the integrator's start, or the last
         #: assignment of its state); t[0] when not given
         self.stm_t0 = (float(stm_t0) if stm_t0 is not None
@@ -382,6 +399,38 @@ class Solution:
             return None
         return orthogonality_series(self.R1)
 
+    # ---- solar gravity ----------------------------------------------------------------------
+    @cached_property
+    def _energy_solar_outputs(self) -> np.ndarray | None:
+        if self.solar is None or self.R1 is None:
+            return None
+        n = self.z.shape[0]
+        rows = np.concatenate([self.z, self.R1.reshape(n, 9), self.solar], axis=1)
+        first = np.concatenate([np.asarray(self.z0, dtype=np.float64),
+                                np.asarray(self.R1_0, dtype=np.float64).ravel(),
+                                np.asarray(self.solar0, dtype=np.float64)])
+        y = np.concatenate([first.reshape(1, -1), rows])
+        with np.errstate(all="ignore"):
+            return np.asarray(backends.evaluate("energy_solar", y, self.params, self.backend))
+
+    @property
+    def energy_solar(self) -> np.ndarray | None:
+        """``H + V_ext`` at each output (n,) with the Sun (not conserved: it changes by
+        ``dV_ext/drb . vb``), else None."""
+        e = self._energy_solar_outputs
+        return None if e is None else e[1:]
+
+    @property
+    def heliocentric(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(rb, vb)``: the barycentre's heliocentric position and velocity (each (n, 3),
+        inertial frame) with the Sun, else None."""
+        if self.solar is None:
+            return None
+        return (self.solar[:, contract.RB.start - contract.NSTATE_ATTITUDE:
+                           contract.RB.stop - contract.NSTATE_ATTITUDE],
+                self.solar[:, contract.VB.start - contract.NSTATE_ATTITUDE:
+                           contract.VB.stop - contract.NSTATE_ATTITUDE])
+
     # ---- variational ------------------------------------------------------------------------
     def _need_stm(self, what: str) -> np.ndarray:
         if self.stm is None:
@@ -414,4 +463,7 @@ class Solution:
         }
         if self.R1 is not None:
             out["R1_orthogonality_error"] = _max_abs(self.R1_orthogonality)
+        e = self._energy_solar_outputs
+        if e is not None:
+            out["energy_solar_rel_change"] = _max_abs(relative_drift_series(e[1:], float(e[0])))
         return out

@@ -18,6 +18,7 @@ from .geometry import ATTITUDE_KEYS
 from .impacts import read_impacts
 from .orbits import ORBIT_KEYS, equilibrium_start, initial_orbit
 from .settings import integrator_settings, reconstruct_setting, time_grid
+from .solar import read_sun
 from .system import (
     BODY_KEYS,
     G_SI,
@@ -50,7 +51,7 @@ TIME_UNITS = {
 }
 
 TOP_KEYS = {"name", "description", "order", "units", "system", "body1", "body2", "attitude",
-            "orbit", "time", "integrator", "output", "impact"}
+            "orbit", "time", "integrator", "output", "impact", "sun"}
 TABLE_KEYS = {
     "units": {"length", "mass", "time", "G"},
     "system": {"mass"},
@@ -233,6 +234,10 @@ def build_scenario(data: dict, *, source: str, text: str, default_name: str,
         separation=float(np.linalg.norm(Gamma)))
     reconstruct = reconstruct_setting(f, f.table("output", False, TABLE_KEYS["output"]))
     impacts = read_impacts(f, d, period)
+    sun = read_sun(f, d, units)
+    if sun is not None and integ.method == "splitting":
+        raise f.err("[sun]: integrator.method = \"splitting\" cannot take the Sun's "
+                    "time-dependent tide; use \"dop853\", \"gbs\" or \"rk4\"")
     if not reconstruct and any(s.at == "sidereal" or s.frame == "inertial" for s in impacts):
         raise f.err("impact: at = \"sidereal\" and frame = \"inertial\" need body 1's "
                     "attitude ([output] reconstruct = true)")
@@ -253,7 +258,7 @@ def build_scenario(data: dict, *, source: str, text: str, default_name: str,
         Gamma=np.asarray(Gamma, float), velocity=np.asarray(vel, float), orbit=orb.info,
         period=period, duration=duration, t_eval=t_eval, method=integ.method, rtol=integ.rtol,
         atol=integ.atol, h=integ.h, backend=integ.backend, min_separation=integ.min_separation,
-        reconstruct=reconstruct, z0=z0, folder=folder, impacts=impacts)
+        reconstruct=reconstruct, z0=z0, folder=folder, impacts=impacts, sun=sun)
     if otype == "equilibrium":  # the solved state, and the time grid of its period
         new = equilibrium_start(scen)
         duration, t_eval = time_grid(f, f.table("time", True, TABLE_KEYS["time"]),

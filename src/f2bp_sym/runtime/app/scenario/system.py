@@ -160,6 +160,8 @@ class Scenario:
     folder: Path | None = None
     #: the [[impact]] tables (:class:`~.impacts.ImpactSpec`), in time order
     impacts: tuple[Any, ...] = ()
+    #: the [sun] table (:class:`~f2bp_sym.runtime.core.sun.Sun`, scenario units), or None
+    sun: Any = None
 
     @property
     def m(self) -> float:
@@ -226,6 +228,8 @@ class Scenario:
         kw: dict[str, Any] = {"method": self.method, "backend": self.backend,
                               "reconstruct": self.reconstruct,
                               "min_separation": self.min_separation}
+        if self.sun is not None:
+            kw["sun"] = self.sun
         if self.method in FIXED_STEP:
             kw["h"] = self.h
         else:
