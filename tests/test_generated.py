@@ -107,8 +107,9 @@ def _expected_contract_macros() -> dict[str, int]:
     want = {"F2BP_NSTATE": contract.NSTATE, "F2BP_NSTATE_ATTITUDE": contract.NSTATE_ATTITUDE,
             "F2BP_PARAM_FIXED": contract.PARAM_FIXED,
             "F2BP_NSTATE_VARIATIONAL": contract.NSTATE_VARIATIONAL,
-            "F2BP_PHI_OFFSET": contract.PHI.start}
-    for b in contract.STATE_BLOCKS + contract.ATTITUDE_BLOCKS:
+            "F2BP_PHI_OFFSET": contract.PHI.start,
+            "F2BP_NSTATE_SOLAR": contract.NSTATE_SOLAR}
+    for b in contract.STATE_BLOCKS + contract.ATTITUDE_BLOCKS + contract.SOLAR_BLOCKS:
         want[f"F2BP_{b.name.upper()}_OFFSET"] = b.start
         want[f"F2BP_{b.name.upper()}_SIZE"] = b.size
     for b in contract.PARAM_BLOCKS:
