@@ -244,3 +244,20 @@ def test_c_and_numpy_rhs_solar_agree_and_the_header_has_the_solar_blocks(bodies,
     assert f"#define F2BP_NSTATE_SOLAR {contract.NSTATE_SOLAR}" in header
     for b in contract.SOLAR_BLOCKS:
         assert f"#define F2BP_{b.name.upper()}_OFFSET {b.start}" in header
+
+
+def test_cli_runs_a_sun_scenario_and_says_what_the_energy_measures(tmp_path, capsys):
+    from f2bp_sym.runtime.app import cli  # noqa: PLC0415 - the CLI only here
+
+    path = tmp_path / "sun.toml"
+    path.write_text(SMALL + "\n[sun]\na = 1.6427\ne = 0.3840\ni = 3.41\n")
+    code = cli.main(["simulate", str(path), "-o", str(tmp_path / "run.npz")])
+    captured = capsys.readouterr()
+    assert code == 0
+    assert "H and C are not conserved" in captured.out + captured.err
+    code = cli.main(["simulate", str(path), "--method", "splitting", "--h", "10",
+                     "-o", str(tmp_path / "run2.npz")])
+    captured = capsys.readouterr()
+    assert code != 0
+    assert 'integrator.method = "splitting" cannot take the Sun' in captured.err
+    assert not (tmp_path / "run2.npz").exists()

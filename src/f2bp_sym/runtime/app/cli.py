@@ -573,6 +573,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             diag.get("energy_rel_drift", float("nan")),
             diag.get("casimir_rel_drift", float("nan")),
             diag.get("orthogonality_error", float("nan"))))
+        if "energy_solar_rel_change" in diag:  # [sun]: H and C change by the Sun's tide
+            _say("with the Sun, H and C are not conserved (the tide's work and torque); "
+                 "H + V_ext changed by {:.3e} (relative; the Sun moves, docs/solar.md)".format(
+                     diag["energy_solar_rel_change"]))
         _say(f"saved {out}")
         if applied:
             from .impacts import impact_report  # noqa: PLC0415
