@@ -43,6 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getat
     from .runtime.core.integrator import Integrator, simulate
     from .runtime.core.orbit import orbit_elements
     from .runtime.core.solution import Solution
+    from .runtime.core.sun import Sun
     from .runtime.core.tides import Tides, tidal_rhs
 
 __all__ = [
@@ -56,6 +57,7 @@ __all__ = [
     "inertia_integrals",
     "Params",
     "Solution",
+    "Sun",
     "casimir",
     "energy",
     "equilibrium_family",
@@ -91,6 +93,7 @@ _LAZY = {
     "orbit_elements": "f2bp_sym.runtime.core.orbit",
     "Tides": "f2bp_sym.runtime.core.tides",
     "tidal_rhs": "f2bp_sym.runtime.core.tides",
+    "Sun": "f2bp_sym.runtime.core.sun",
 }
 
 

@@ -12,6 +12,8 @@ read by ``impact``, :mod:`.impact`); each function reads the first ``nin`` of th
 ``nparams ..`` (the block appended to p that only ``rhs_tidal`` reads, :mod:`.tides`).
 ``calls`` names, per function, the functions whose outputs it reads as symbols
 ``<function>__<k>`` (``rhs_attitude``: :mod:`.attitude`).
+``inputs`` names the inputs of the functions that do not read a prefix of ``state``
+(``rhs_solar`` and ``energy_solar``: ``y = [z, R1, rb, vb, GMsun]``, :mod:`.solar`).
 Expressions are written in ``sympy.srepr`` form over real symbols (docs/architecture.md). The
 file is deterministic.
 """
@@ -29,6 +31,7 @@ from .attitude import ATTITUDE_CALLS, attitude_rhs, call_symbol
 from .generic_potential import GenericSystem, derive_generic
 from .impact import impact_outputs
 from .potential_program import potential_program
+from .solar import ENERGY_SOLAR_CALLS, SOLAR_CALLS, SOLAR_INPUTS, energy_solar_outputs, solar_rhs
 from .tides import TIDAL_CALLS, tidal_rhs, tide_param_index, verify_tides
 
 
@@ -44,6 +47,8 @@ def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
         "rhs_attitude": attitude_rhs(),
         "impact": impact_outputs(g),
         "rhs_tidal": _checked_tidal_rhs(g),
+        "rhs_solar": solar_rhs(),
+        "energy_solar": energy_solar_outputs(),
     }
 
 
@@ -54,7 +59,11 @@ def _checked_tidal_rhs(g: GenericSystem) -> list[sp.Expr]:
 
 
 #: functions that read the outputs of other functions (:func:`.attitude.call_symbol`)
-CALLS: dict[str, tuple[str, ...]] = {"rhs_attitude": ATTITUDE_CALLS, "rhs_tidal": TIDAL_CALLS}
+CALLS: dict[str, tuple[str, ...]] = {"rhs_attitude": ATTITUDE_CALLS, "rhs_tidal": TIDAL_CALLS,
+                                     "rhs_solar": SOLAR_CALLS,
+                                     "energy_solar": ENERGY_SOLAR_CALLS}
+#: functions whose inputs are not the first ``nin`` names of ``state``
+INPUTS: dict[str, list[sp.Symbol]] = {"rhs_solar": SOLAR_INPUTS, "energy_solar": SOLAR_INPUTS}
 
 
 def program_statements(order: int) -> list[tuple[sp.Symbol, sp.Expr]]:
@@ -77,7 +86,10 @@ def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
         known.add(sym)
     for name, exprs in funcs.items():
         used = set().union(*(e.free_symbols for e in exprs))
-        ok = known | set(s.X_IMPACT[: nin[name]]) | calls[name]
+        own = INPUTS[name] if name in INPUTS else s.X_IMPACT[: nin[name]]
+        if len(own) != nin[name]:
+            raise RuntimeError(f"{name} has {len(own)} inputs, the contract says {nin[name]}")
+        ok = known | set(own) | calls[name]
         if contract.FUNCTIONS[name].p_extra:  # the tide block appended to p
             ok = ok | set(tide_param_index(order))
         unknown = sorted(x.name for x in used if x not in ok)
@@ -106,6 +118,7 @@ def export_json(order: int, path: Path) -> Path:
         "program": [[sym.name, sp.srepr(e)] for sym, e in prog],
         "functions": {k: [sp.srepr(e) for e in v] for k, v in funcs.items()},
         "calls": {k: list(v) for k, v in CALLS.items()},
+        "inputs": {k: [x.name for x in v] for k, v in INPUTS.items()},
     }
     path.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
     return path

@@ -51,6 +51,15 @@ with the generated ``rhs_variational``; the error norm of dop853/gbs runs over z
 the method's own discrete derivative of that step sequence (``Solution.stm``).  Assigning
 ``.z`` restarts Phi at the identity (the STM from the new state).
 
+Solar gravity (``sun=Sun(...)``, :mod:`.sun`; dop853, gbs and rk4): the C loop integrates
+``y = [z, R1, rb, vb, GMsun]`` (37 doubles, :data:`f2bp_sym.contract.SOLAR_BLOCKS`) with the
+generated ``rhs_solar`` (derivation/solar.py): the barycentre's heliocentric Kepler orbit,
+started from the Sun's elements at t0, and the Sun's Hill quadrupole on the mutual orbit and
+on both attitudes.  R1 is carried (the Sun breaks the rotational symmetry; ``R1_0`` is body 1's
+attitude in the frame of the elements).  The splitting method integrates the isolated pair and
+refuses a Sun.  The right-hand side depends on time through the Sun: H, the Casimir and
+``H + V_ext`` are not conserved (:class:`Solution`, docs/solar.md).
+
 Tolerances: ``rtol``/``atol`` belong to the adaptive methods (dop853, gbs) only; rk4 and
 splitting take the step ``h`` and refuse tolerances.  ``rtol`` below what double precision can
 reach is refused (:data:`RTOL_MIN_PLAIN` for plain arithmetic, :data:`RTOL_MIN_COMPENSATED` for
@@ -83,6 +92,7 @@ from .checks import (
 from .errors import F2BPExpansionWarning, F2BPInputError
 from .events import Event, EventRecord
 from .solution import Solution
+from .sun import Sun
 from .tides import Tides, tidal_parameters
 
 __all__ = ["RTOL_MIN_COMPENSATED", "RTOL_MIN_PLAIN", "STATUSES", "VARIATIONAL_METHODS",
@@ -101,6 +111,7 @@ _NZ = contract.NSTATE
 _NY = contract.NSTATE_ATTITUDE
 _NV = contract.NSTATE_VARIATIONAL
 _PHI = contract.PHI
+_NS = contract.NSTATE_SOLAR
 #: methods that integrate the variational equations (``variational=True``)
 VARIATIONAL_METHODS = ("dop853", "gbs", "rk4")
 #: default tolerances of the adaptive methods (``rtol=None``/``atol=None`` select them)
@@ -199,7 +210,10 @@ class Integrator:
     backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``), ``tides`` (a
     :class:`~.tides.Tides`: integrate the generated ``rhs_tidal``, the constant-lag tidal
     torques and their back-reaction, docs/tides.md; dop853, gbs, rk4 and the SciPy fallback;
-    refused with splitting, ``variational=True`` and ``attitude=True``).
+    refused with splitting, ``variational=True`` and ``attitude=True``), ``sun`` (a
+    :class:`~.sun.Sun`: solar gravity, dop853/gbs/rk4, carries R1; a vector ``atol`` then has
+    ``NSTATE_SOLAR`` = 37 entries, ``[z, R1, rb, vb, GMsun]``; ``.heliocentric`` and
+    ``Solution.solar``).
 
     Expansion limit: when ``p`` carries the bounding radii (``p.radii``) and ``min_separation``
     is not ``"radii"``, the first fall of ``|Gamma|`` below ``r1 + r2`` (an internal,
@@ -228,6 +242,7 @@ class Integrator:
         max_steps: int = 10_000_000,
         variational: bool = False,
         tides: Tides | None = None,
+        sun: Sun | None = None,
     ) -> None:
         if method not in contract.METHODS:
             raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
@@ -260,8 +275,26 @@ class Integrator:
         self._tides = tides
         if tides is not None:
             _check_tides(tides, method, self._attitude, variational)
+        if sun is not None and tides is not None:
+            raise F2BPInputError("tides=... and sun=... cannot be combined yet (each has its own "
+                                 "generated right-hand side: rhs_tidal, rhs_solar)")
+        if sun is not None:
+            if not isinstance(sun, Sun):
+                raise F2BPInputError(f"sun must be an f2bp_sym.Sun (or None), got {sun!r}")
+            if method == "splitting":
+                raise F2BPInputError(
+                    "sun=...: the splitting method integrates the isolated pair's Hamiltonian "
+                    "(autonomous, rotation invariant) and cannot take the Sun's time-dependent "
+                    "tide; use method 'dop853', 'gbs' or 'rk4'"
+                )
+            if variational:
+                raise F2BPInputError("sun=... cannot be combined with variational=True")
+            self._attitude = True
+        self._sun = sun
         carries_R1 = self._attitude or method == "splitting"
         dim = _NY if self._attitude and method != "splitting" else _NZ
+        if sun is not None:
+            dim = _NS
         if method in _ADAPTIVE:
             rtol = check_positive("rtol", DEFAULT_RTOL if rtol is None else rtol)
             atol = check_atol(DEFAULT_ATOL if atol is None else atol, dim)
@@ -382,6 +415,9 @@ class Integrator:
         # [p, tide] for rhs_tidal (tides.sync_width=None: a fraction of z0's orbital rate)
         self._pstep = self._pvec if tides is None else tidal_parameters(p, tides, z0)
         y0 = np.concatenate([z0, r1.ravel()]) if dim == _NY else z0
+        if sun is not None:
+            rb, vb = sun.state(t0)
+            y0 = np.concatenate([z0, r1.ravel(), rb, vb, [sun.GM]])
         if variational:
             y0 = np.concatenate([z0, np.eye(_NZ).ravel()])
         self._stepper = self._make_stepper(method, y0, t0, rtol=rtol, atol=atol, h=h,
@@ -415,6 +451,9 @@ class Integrator:
             f = be.rhs_attitude_fn(p) if y0.size == _NY else be.rhs_fn(p)
             if self._tides is not None:
                 f = be.rhs_tidal_fn(p)
+            if self._sun is not None:
+                solar = be.module.rhs_solar
+                f = lambda y: np.asarray(solar(y, p), dtype=np.float64)  # noqa: E731
             return ScipyDop853(f, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0, events=evs)
         from . import steppers  # noqa: PLC0415 - loads ctypes wrappers only when integrating
 
@@ -433,6 +472,10 @@ class Integrator:
             mask[:_NZ] = 1
             if np.ndim(atol) > 0:  # the entries of Phi are outside the norm: any value
                 atol = np.concatenate([atol, np.ones(_NV - _NZ)])
+        if self._sun is not None:
+            from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
+
+            fn = function_pointer(be.lib, f"f2bp_o{self._order}_rhs_solar")
         if method == "dop853":
             return steppers.Dop853(be.lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0,
                                    precision=precision, events=evs, error_mask=mask)
@@ -489,6 +532,20 @@ class Integrator:
     def tides(self) -> Tides | None:
         """The tide parameters (``tides=``), or None for the conservative flow."""
         return self._tides
+
+    @property
+    def sun(self) -> Sun | None:
+        """The :class:`~.sun.Sun` of a solar-gravity run, else None."""
+        return self._sun
+
+    @property
+    def heliocentric(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The barycentre's current heliocentric position and velocity (copies) with the Sun,
+        else None."""
+        if self._sun is None:
+            return None
+        y = self._stepper.current()[1]
+        return y[contract.RB].copy(), y[contract.VB].copy()
 
     @property
     def variational(self) -> bool:
@@ -559,6 +616,7 @@ class Integrator:
         t_start = self.t
         t_eval, _ = check_times(t_eval, t_start)
         z_start = self.z
+        y_start = np.array(self._stepper.current()[1], dtype=np.float64)
         before = self.stats
         nrec = len(self._records)
         yout, n, status, message = self._propagate(t_eval, progress, max_steps)
@@ -595,6 +653,10 @@ class Integrator:
             events=tuple(self._records[nrec:]),
             stm=stm,
             stm_t0=self._stm_t0 if self._variational else None,
+            solar=(np.ascontiguousarray(rows[:, contract.NSTATE_ATTITUDE:_NS])
+                   if self._sun is not None else None),
+            solar0=y_start[contract.NSTATE_ATTITUDE:_NS] if self._sun is not None else None,
+            R1_0=y_start[contract.R1].reshape(3, 3) if self._sun is not None else None,
         )
 
     def _propagate(self, t_eval: np.ndarray, progress, max_steps: int | None
@@ -752,6 +814,7 @@ def simulate(
     sequence: str = "romberg",
     variational: bool = False,
     tides: Tides | None = None,
+    sun: Sun | None = None,
 ) -> Solution:
     """Integrate the F2BP from ``z0`` at ``t0`` (default ``t_eval[0]``) and return the outputs
     at ``t_eval``: ``Integrator(z0, p, method, ..., attitude=reconstruct).propagate_grid(t_eval)``.
@@ -772,8 +835,9 @@ def simulate(
     ``progress(t, fraction)`` between chunks (raising KeyboardInterrupt there stops the run like
     Ctrl-C).  ``variational``: also integrate the state-transition matrix
     ``dz(t)/dz(t0)`` (``Solution.stm``, dop853/gbs/rk4, C backend).  ``tides``: a
-    :class:`~.tides.Tides`, the constant-lag tidal torques (``rhs_tidal``).  Other keywords:
-    see :class:`Integrator`.
+    :class:`~.tides.Tides`, the constant-lag tidal torques (``rhs_tidal``).  ``sun``: solar
+    gravity (a :class:`~f2bp_sym.Sun`; dop853/gbs/rk4; ``Solution.R1`` and ``Solution.solar``).
+    Other keywords: see :class:`Integrator`.
     """
     if method not in contract.METHODS:
         raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
@@ -786,5 +850,5 @@ def simulate(
                        events=events, backend=backend, R1_0=R1_0,
                        min_separation=min_separation, splitting_order=splitting_order,
                        precision=precision, sequence=sequence, max_steps=max_steps,
-                       variational=variational, tides=tides)
+                       variational=variational, tides=tides, sun=sun)
     return integ.propagate_grid(t_eval, progress=progress)

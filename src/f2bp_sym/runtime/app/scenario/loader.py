@@ -18,6 +18,7 @@ from .geometry import ATTITUDE_KEYS
 from .impacts import read_impacts
 from .orbits import ORBIT_KEYS, equilibrium_start, initial_orbit
 from .settings import integrator_settings, reconstruct_setting, time_grid
+from .solar import read_sun
 from .system import (
     BODY_KEYS,
     G_SI,
@@ -52,7 +53,7 @@ TIME_UNITS = {
 
 #: "ensemble": read by f2bp_sym.runtime.app.ensemble (f2bp ensemble); a single run ignores it
 TOP_KEYS = {"name", "description", "order", "units", "system", "body1", "body2", "attitude",
-            "orbit", "time", "integrator", "output", "impact", "ensemble", "tides"}
+            "orbit", "time", "integrator", "output", "impact", "ensemble", "tides", "sun"}
 TABLE_KEYS = {
     "units": {"length", "mass", "time", "G"},
     "system": {"mass"},
@@ -239,10 +240,17 @@ def build_scenario(data: dict, *, source: str, text: str, default_name: str,
     reconstruct = reconstruct_setting(f, out_table) if tides is None or "reconstruct" in \
         out_table else False
     impacts = read_impacts(f, d, period)
+    sun = read_sun(f, d, units)
+    if sun is not None and integ.method == "splitting":
+        raise f.err("[sun]: integrator.method = \"splitting\" cannot take the Sun's "
+                    "time-dependent tide; use \"dop853\", \"gbs\" or \"rk4\"")
     if not reconstruct and any(s.at == "sidereal" or s.frame == "inertial" for s in impacts):
         raise f.err("impact: at = \"sidereal\" and frame = \"inertial\" need body 1's "
                     "attitude ([output] reconstruct = true)")
 
+    if tides is not None and sun is not None:
+        raise f.err("[tides] and [sun] cannot be combined yet (each has its own generated "
+                    "right-hand side)")
     if tides is not None and integ.method == "splitting":
         raise f.err("[tides]: integrator.method = \"splitting\" (symplectic) cannot integrate "
                     "the dissipative tidal torques; use \"dop853\", \"gbs\" or \"rk4\"")
@@ -266,7 +274,7 @@ def build_scenario(data: dict, *, source: str, text: str, default_name: str,
         Gamma=np.asarray(Gamma, float), velocity=np.asarray(vel, float), orbit=orb.info,
         period=period, duration=duration, t_eval=t_eval, method=integ.method, rtol=integ.rtol,
         atol=integ.atol, h=integ.h, backend=integ.backend, min_separation=integ.min_separation,
-        reconstruct=reconstruct, z0=z0, folder=folder, impacts=impacts, tides=tides)
+        reconstruct=reconstruct, z0=z0, folder=folder, impacts=impacts, tides=tides, sun=sun)
     if otype == "equilibrium":  # the solved state, and the time grid of its period
         new = equilibrium_start(scen)
         duration, t_eval = time_grid(f, f.table("time", True, TABLE_KEYS["time"]),

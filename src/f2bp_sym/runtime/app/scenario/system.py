@@ -162,6 +162,8 @@ class Scenario:
     impacts: tuple[Any, ...] = ()
     #: the [tides] table (:class:`f2bp_sym.runtime.core.tides.Tides`), None if absent
     tides: Any = None
+    #: the [sun] table (:class:`~f2bp_sym.runtime.core.sun.Sun`, scenario units), or None
+    sun: Any = None
 
     @property
     def m(self) -> float:
@@ -230,6 +232,8 @@ class Scenario:
                               "min_separation": self.min_separation}
         if self.tides is not None:
             kw["tides"] = self.tides
+        if self.sun is not None:
+            kw["sun"] = self.sun
         if self.method in FIXED_STEP:
             kw["h"] = self.h
         else:
