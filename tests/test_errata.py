@@ -1,16 +1,38 @@
-"""The errata report finds the misprints known from reading the note by hand."""
+"""The errata report finds the misprints known from reading the note by hand.
+
+Every expectation below comes from reading the note (not from the code). Each test runs twice
+through the ``errata`` fixture: locally against the committed ``generated/errata.md`` (the
+artifact a reader sees; ``make test`` regenerates it first when the manifest says it may be
+stale), and, marked slow (CI, ``--slow``), against the report recomputed from the code by
+:func:`~f2bp_sym.verification.errata.build` (about ten minutes). The section-2 entries that
+need no derived system are also recomputed locally, in ``tests/test_errata_columns.py``.
+"""
 
 from __future__ import annotations
 
 import pytest
+from errata_report import COMMITTED, committed_rows, rows_of
 
-from f2bp_sym.derivation.system import derive
-from f2bp_sym.verification.errata import AGREES, DIFFERS, NOTATION, build, isolate_fixes
+from f2bp_sym.verification.errata import AGREES, DIFFERS, NOTATION, isolate_fixes
 
 
-@pytest.fixture(scope="module")
-def errata():
-    return {e.label: e for e in build(derive(2))}
+@pytest.fixture(scope="session")
+def built_errata():
+    """The full report recomputed from the code (slow: only the slow tests request it)."""
+    from f2bp_sym.derivation.system import derive
+    from f2bp_sym.verification.errata import build
+
+    return build(derive(2))
+
+
+@pytest.fixture(scope="session",
+                params=["committed", pytest.param("built", marks=pytest.mark.slow)])
+def errata(request):
+    """label -> row (verdict, check, witness, printed and derived LaTeX) of the committed
+    report, or (slow) of the report recomputed once per session."""
+    if request.param == "committed":
+        return committed_rows(COMMITTED.read_text())
+    return rows_of(request.getfixturevalue("built_errata"))
 
 
 @pytest.mark.parametrize("label", [
@@ -161,6 +183,6 @@ def test_a_column_that_is_not_its_expression_is_refused():
     from f2bp_sym.verification.errata import printed_form
 
     g = sp.MatrixSymbol("g", 3, 1)
-    assert printed_form(2 * g, {g: s.Gamma}, 2 * s.Gamma, False, "ok") == "2 g"
+    assert printed_form(2 * g, {g: s.Gamma}, 2 * s.Gamma, False, "ok").latex == "2 g"
     with pytest.raises(ValueError, match="wrong one"):
         printed_form(2 * g, {g: s.Gamma}, 3 * s.Gamma, False, "wrong one")

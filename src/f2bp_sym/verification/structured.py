@@ -21,7 +21,9 @@ from ..derivation.system import DerivedSystem
 from .latex import tex
 from .zero import zero_identically, zero_on_so3
 
-__all__ = ["Scalar", "StructuredEquation", "explicit_value", "structured_equations"]
+__all__ = ["Antisym", "Cross", "Dot", "Form", "Hat", "Named", "NamedScalar", "Pairing", "Prose",
+           "Scalar", "SqNorm", "StructuredEquation", "Vee", "explicit_value", "printed_form",
+           "structured_equations"]
 
 
 @dataclass(frozen=True)
@@ -114,8 +116,10 @@ def explicit_value(form: sp.Basic, explicit: dict, scalars: dict | None = None) 
     scalar symbols by ``scalars``, evaluated to an explicit (column or 1x1) matrix."""
     scalars = scalars or {}
     e = form.xreplace(scalars)
-    e = e.xreplace({k: sp.ImmutableMatrix(v) for k, v in explicit.items()})
-    e = e.replace(lambda x: isinstance(x, Scalar), lambda x: x.explicit()).doit()
+    e = e.xreplace({k: sp.ImmutableMatrix(v) if isinstance(v, sp.MatrixBase) else v
+                    for k, v in explicit.items()})
+    # bottom-up: the project's own nodes (Scalar, Cross, Hat, ...) by their explicit values
+    e = e.replace(lambda x: isinstance(x, _EXPLICIT), lambda x: x.explicit()).doit()
     return sp.Matrix(e) if isinstance(e, sp.MatrixBase | sp.MatrixExpr) else sp.Matrix([e])
 
 
@@ -128,3 +132,219 @@ def _proved_equal(form: sp.Basic, explicit: dict, scalars: dict, derived) -> str
     if all(zero_identically(r) or zero_on_so3(r) for r in res):
         return "on SO(3)"
     return None
+
+
+# ---------------------------------------------------------------- printed columns of the errata
+class Named(sp.MatrixSymbol):
+    r"""A matrix symbol printed verbatim (its name is LaTeX, e.g. ``\frac{\partial V}
+    {\partial\Gamma}``); it stands for the explicit matrix it is mapped to in a check."""
+
+    def _latex(self, printer) -> str:
+        return str(self.name)
+
+
+class NamedScalar(sp.Symbol):
+    r"""A scalar (or non-commuting) symbol printed verbatim (``R_1^{-1}``, ``\hat\Omega_1``)."""
+
+    def _latex(self, printer) -> str:
+        return self.name
+
+
+class Pairing(sp.Function):
+    r"""``\langle A, B\rangle`` of two 3x3 matrix expressions; its value is the trace pairing
+    ``tr(A^T B)`` (:func:`~f2bp_sym.definitions.so3.trace_pairing`)."""
+
+    nargs = 2
+    is_commutative = True
+
+    def _latex(self, printer) -> str:
+        a, b = (printer._print(x) for x in self.args)
+        return rf"\left\langle {a}, {b}\right\rangle"
+
+    def explicit(self) -> sp.Expr:
+        a, b = (sp.Matrix(x.doit()) for x in self.args)
+        return (a.T * b).trace()
+
+
+class Antisym(sp.MatrixExpr):
+    r"""The antisymmetric part ``(X)_A = (X - X^T)/2`` of a square matrix expression."""
+
+    def __new__(cls, x):
+        return sp.Basic.__new__(cls, x)
+
+    @property
+    def shape(self):
+        return self.args[0].shape
+
+    def explicit(self) -> sp.ImmutableMatrix:
+        x = sp.Matrix(self.args[0].doit())
+        return sp.ImmutableMatrix((x - x.T) / 2)
+
+    def _latex(self, printer) -> str:
+        return r"\left(" + printer._print(self.args[0]) + r"\right)_A"
+
+
+class Vee(sp.MatrixExpr):
+    r"""``\mathrm{vee}(X)``: the vector of a skew 3x3 matrix expression (inverse of hat)."""
+
+    def __new__(cls, x):
+        return sp.Basic.__new__(cls, x)
+
+    @property
+    def shape(self):
+        return (3, 1)
+
+    def explicit(self) -> sp.ImmutableMatrix:
+        m = sp.Matrix(self.args[0].doit())
+        return sp.ImmutableMatrix([m[2, 1], m[0, 2], m[1, 0]])
+
+    def _latex(self, printer) -> str:
+        return r"\mathrm{vee}\left(" + printer._print(self.args[0]) + r"\right)"
+
+
+def _wrap(printer, x) -> str:
+    body = printer._print(x)
+    return body if isinstance(x, sp.MatrixSymbol) else r"\left(" + body + r"\right)"
+
+
+class Cross(sp.MatrixExpr):
+    r"""``a \times b`` of two 3-vector expressions (value: the cross product)."""
+
+    def __new__(cls, a, b):
+        return sp.Basic.__new__(cls, a, b)
+
+    @property
+    def shape(self):
+        return (3, 1)
+
+    def explicit(self) -> sp.ImmutableMatrix:
+        a, b = (sp.Matrix(x.doit()) for x in self.args)
+        return sp.ImmutableMatrix(a.cross(b))
+
+    def _latex(self, printer) -> str:
+        return _wrap(printer, self.args[0]) + r" \times " + _wrap(printer, self.args[1])
+
+
+class Hat(sp.MatrixExpr):
+    r"""``\hat x`` (``\widehat{...}`` for a compound x): the skew matrix of a 3-vector
+    expression, :func:`~f2bp_sym.definitions.so3.hat`."""
+
+    def __new__(cls, x):
+        return sp.Basic.__new__(cls, x)
+
+    @property
+    def shape(self):
+        return (3, 3)
+
+    def explicit(self) -> sp.ImmutableMatrix:
+        return sp.ImmutableMatrix(hat(sp.Matrix(self.args[0].doit())))
+
+    def _latex(self, printer) -> str:
+        x = self.args[0]
+        short = isinstance(x, sp.MatrixSymbol) and not isinstance(x, Named)
+        cmd = r"\hat" if short else r"\widehat"
+        return cmd + "{" + printer._print(x) + "}"
+
+
+class SqNorm(sp.Function):
+    r"""``|x|^2`` of a column-vector expression (value: ``x^T x``)."""
+
+    nargs = 1
+    is_commutative = True
+
+    def _latex(self, printer, exp=None) -> str:
+        out = r"\left|" + printer._print(self.args[0]) + r"\right|^{2}"
+        return out if exp is None else r"\left(" + out + r"\right)^{" + str(exp) + "}"
+
+    def explicit(self) -> sp.Expr:
+        x = sp.Matrix(self.args[0].doit())
+        return (x.T * x)[0, 0]
+
+
+class Dot(sp.Function):
+    r"""``a \cdot b`` of two column-vector expressions (value: ``a^T b``)."""
+
+    nargs = 2
+    is_commutative = True
+
+    def _latex(self, printer) -> str:
+        return _wrap(printer, self.args[0]) + r" \cdot " + _wrap(printer, self.args[1])
+
+    def explicit(self) -> sp.Expr:
+        a, b = (sp.Matrix(x.doit()) for x in self.args)
+        return (a.T * b)[0, 0]
+
+
+#: the nodes that :func:`explicit_value` evaluates (each has an ``explicit()`` method)
+_EXPLICIT = (Scalar, Pairing, Antisym, Vee, Cross, Hat, SqNorm, Dot)
+
+
+@dataclass(frozen=True)
+class Form:
+    """A column of the errata printed from SymPy expressions: ``lhs = e_1 = e_2 = ...`` (or
+    several such equations), every ``e_k`` proved equal to the expression its check uses by
+    :func:`printed_form`; ``where`` says where ("identically", "on SO(3)")."""
+
+    equations: tuple[tuple[sp.Basic | None, tuple[sp.Basic, ...]], ...]
+    where: str
+    note: str = ""  # a short LaTeX remark printed after the formula (e.g. "R^t = R^{-1}")
+
+    @property
+    def latex(self) -> str:
+        eqs = []
+        for lhs, chain in self.equations:
+            sides = ([tex(lhs)] if lhs is not None else []) + [tex(e) for e in chain]
+            eqs.append(" = ".join(sides))
+        out = r",\quad ".join(eqs)
+        return out + (r"\quad\left(" + self.note + r"\right)" if self.note else "")
+
+    def __add__(self, other: Form) -> Form:
+        where = self.where if self.where == other.where else "on SO(3)"
+        note = "; ".join(n for n in (self.note, other.note) if n)
+        return Form(self.equations + other.equations, where, note)
+
+
+@dataclass(frozen=True)
+class Prose:
+    """A column that is wording or notation, not a formula (``why`` says which and is printed
+    in the report); ``text`` is LaTeX text."""
+
+    text: str
+    why: str
+
+    @property
+    def latex(self) -> str:
+        return self.text
+
+
+def _zero_in(res: list[sp.Expr], so3: bool) -> str | None:
+    res = [expand(r) for r in res]
+    if all(zero_identically(r) for r in res):
+        return "identically"
+    if so3 and all(zero_identically(r) or zero_on_so3(r) for r in res):
+        return "on SO(3)"
+    return None
+
+
+def printed_form(lhs: sp.Basic | None, chain, explicit: dict, so3: bool, what: str,
+                 scalars: dict | None = None, zero=None, note: str = "") -> Form:
+    """A :class:`Form` ``lhs = e_1 = e_2 ...`` after proving, for every ``(e_k, target_k)`` of
+    ``chain``, that ``e_k`` with its symbols replaced by ``explicit`` (and ``scalars``) equals
+    ``target_k`` (identically, or on SO(3) when ``so3``; ``zero``, if given, is the exact zero
+    test of the residual instead, e.g. in a free algebra). Raises ``ValueError`` naming
+    ``what`` otherwise, so a column can only show an expression that was checked."""
+    where = {"identically"}
+    for e, target in chain:
+        value = explicit_value(e, explicit, scalars)
+        want = sp.Matrix(target) if isinstance(target, sp.MatrixBase) else sp.Matrix([target])
+        if value.shape != want.shape:
+            raise ValueError(f"{what}: the printed column has shape {value.shape}, its "
+                             f"target {want.shape}")
+        res = [a - b for a, b in zip(value, want, strict=True)]
+        w = ("identically" if all(zero(r) for r in res) else None) if zero else \
+            _zero_in(res, so3)
+        if w is None:
+            raise ValueError(f"{what}: the printed column is not the expression it stands for")
+        where.add(w)
+    return Form(((lhs, tuple(e for e, _ in chain)),),
+                "on SO(3)" if "on SO(3)" in where else "identically", note)
