@@ -190,12 +190,22 @@ def _prose(text: str, why: str) -> Prose:
     return Prose(r"\text{" + text + "}", why)
 
 
+#: _generic's results per derived system (id -> (system, results)): entries() is called once
+#: per erratum by the derivation's worker pool, and the equations take seconds to derive
+_GENERIC: dict[int, tuple[DerivedSystem, tuple]] = {}
+
+
 def _generic(d: DerivedSystem):
-    """EP and Hamilton equations for an arbitrary potential V(R, Gamma)."""
+    """EP and Hamilton equations for an arbitrary potential V(R, Gamma) (computed once per
+    derived system and process)."""
+    hit = _GENERIC.get(id(d))
+    if hit is not None and hit[0] is d:
+        return hit[1]
     V = paper.V_GENERIC
     lkin = expand(d.l + d.V)
     ep = euler_poincare(lkin - V)
     rhs = hamilton_equations(d.leg.H_kinetic + V)
+    _GENERIC[id(d)] = (d, (V, lkin, ep, rhs))
     return V, lkin, ep, rhs
 
 
