@@ -5,7 +5,9 @@ For each order and method (dop853, gbs) the shipped Didymos scenario (no attitud
 and without ``variational=True`` at rtol = atol = 1e-12, timed in turns
 (:func:`bench_common.time_interleaved`); the variational run takes the same steps (error norm
 on z only), so the ratio is the cost of ``rhs_variational`` (rhs, jacobian, the 21 x 21
-product) and of the 462-dimensional stage arithmetic against the 21-dimensional one.
+product) and of the 462-dimensional stage arithmetic against the 21-dimensional one.  A third
+run adds the parameter sensitivities :data:`SENSITIVITIES` (``rhs_sensitivity``: also the dense
+``d zdot/dp`` and ``J S``; 9 columns), timed in the same turns (``sens``, ``sens_ratio``).
 
 heyoka comparison (order 2 only: its equations come from generated/expressions_o2.json through
 :mod:`bench_heyoka`, like section 2): the same right-hand sides in the same units as section 2
@@ -32,6 +34,9 @@ from typing import Any
 
 import bench_common as bc
 import numpy as np
+
+#: the parameters of the sensitivity rows (9 columns: G, m1, m2, the six entries of I2)
+SENSITIVITIES = ("G", "m1", "m2", "I2")
 
 
 def _phi_w(stm_z: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -153,10 +158,16 @@ def run(orders: list[int], orbits: float = 100.0, rounds: int = 3, hy: Any = Non
             def variational(kw=kw, z0=z0, p=p, t=t_eval, last=last):
                 last["stm"] = f2bp_sym.simulate(z0, p, t, variational=True, **kw)
 
-            tm = bc.time_interleaved({"plain": plain, "stm": variational}, rounds)
-            a, b = last["plain"], last["stm"]
-            if not (a.success and b.success):
-                raise RuntimeError(f"order {order} {method}: {a.message} / {b.message}")
+            def sensitivity(kw=kw, z0=z0, p=p, t=t_eval, last=last):
+                last["sens"] = f2bp_sym.simulate(z0, p, t, variational=True,
+                                                 sensitivities=SENSITIVITIES, **kw)
+
+            tm = bc.time_interleaved({"plain": plain, "stm": variational, "sens": sensitivity},
+                                     rounds)
+            a, b, c = last["plain"], last["stm"], last["sens"]
+            if not (a.success and b.success and c.success):
+                raise RuntimeError(f"order {order} {method}: {a.message} / {b.message} / "
+                                   f"{c.message}")
             rows.append({
                 "order": order, "method": method, "orbits": orbits,
                 "plain": tm["plain"].as_dict(), "stm": tm["stm"].as_dict(),
@@ -164,9 +175,14 @@ def run(orders: list[int], orbits: float = 100.0, rounds: int = 3, hy: Any = Non
                 "nsteps": int(b.nsteps), "same_steps": int(a.nsteps) == int(b.nsteps),
                 "same_z": bool(np.array_equal(a.z, b.z)),
                 "max_abs_stm": float(np.abs(b.stm[-1]).max()),
+                "sens": tm["sens"].as_dict(), "sens_ratio": tm["sens"].best / tm["plain"].best,
+                "sens_columns": len(c.sensitivity_names),
+                "sens_same_stm": bool(np.array_equal(b.stm, c.stm)),
             })
             bc.log(f"order {order} {method}: plain {tm['plain'].best:.3f} s, stm "
-                   f"{tm['stm'].best:.3f} s, ratio {rows[-1]['ratio']:.1f}")
+                   f"{tm['stm'].best:.3f} s, ratio {rows[-1]['ratio']:.1f}; with "
+                   f"{len(c.sensitivity_names)} sensitivities {tm['sens'].best:.3f} s, ratio "
+                   f"{rows[-1]['sens_ratio']:.1f}")
     out: dict[str, Any] = {"rows": rows, "target_ratio": 25.0}
     if hy is not None and 2 in orders:
         out["heyoka"] = heyoka_compare(hy, orbits, rows, rounds,

@@ -30,6 +30,20 @@
 #define F2BP_O3_IMPACT_NOUT 21
 #define F2BP_O3_RHS_VARIATIONAL_NIN 462
 #define F2BP_O3_RHS_VARIATIONAL_NOUT 462
+#define F2BP_O3_ENERGY_GRADIENT_NIN 21
+#define F2BP_O3_ENERGY_GRADIENT_NOUT 21
+#define F2BP_O3_ENERGY_HESSIAN_NIN 21
+#define F2BP_O3_ENERGY_HESSIAN_NOUT 441
+#define F2BP_O3_CASIMIR_GRADIENT_NIN 21
+#define F2BP_O3_CASIMIR_GRADIENT_NOUT 21
+#define F2BP_O3_CASIMIR_HESSIAN_NIN 21
+#define F2BP_O3_CASIMIR_HESSIAN_NOUT 441
+#define F2BP_O3_DZDOT_DP_NIN 21
+#define F2BP_O3_DZDOT_DP_NOUT 1239
+#define F2BP_O3_PARAM_JACOBIAN_NIN 46
+#define F2BP_O3_PARAM_JACOBIAN_NOUT 504
+#define F2BP_O3_RHS_SENSITIVITY_NIN 991
+#define F2BP_O3_RHS_SENSITIVITY_NOUT 991
 
 #ifdef __cplusplus
 extern "C" {
@@ -70,6 +84,34 @@ void f2bp_o3_impact_batch(long n, const double *z, const double *p, double *out)
 /* ydot = [zdot, J(z) Phi] for y = [z, Phi (21x21, row-major)], J = jacobian (462 inputs, 462 outputs) */
 void f2bp_o3_rhs_variational(const double *z, const double *p, double *out);
 void f2bp_o3_rhs_variational_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l] = dH/dz_l (ambient, all 21 slots) (21 inputs, 21 outputs) */
+void f2bp_o3_energy_gradient(const double *z, const double *p, double *out);
+void f2bp_o3_energy_gradient_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l*21 + j] = d2H / dz_l dz_j (21 inputs, 441 outputs) */
+void f2bp_o3_energy_hessian(const double *z, const double *p, double *out);
+void f2bp_o3_energy_hessian_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l] = dC/dz_l, C = |Pi1 + R Pi2|^2 (21 inputs, 21 outputs) */
+void f2bp_o3_casimir_gradient(const double *z, const double *p, double *out);
+void f2bp_o3_casimir_gradient_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l*21 + j] = d2C / dz_l dz_j (21 inputs, 441 outputs) */
+void f2bp_o3_casimir_hessian(const double *z, const double *p, double *out);
+void f2bp_o3_casimir_hessian_batch(long n, const double *z, const double *p, double *out);
+
+/* dzdot_dp (21 inputs, 1239 outputs) */
+void f2bp_o3_dzdot_dp(const double *z, const double *p, double *out);
+void f2bp_o3_dzdot_dp_batch(long n, const double *z, const double *p, double *out);
+
+/* out[i*24 + c] = d zdot_i / d p[sel_c] for x = [z, k, sel (k)], c < k (else 0) (46 inputs, 504 outputs) */
+void f2bp_o3_param_jacobian(const double *z, const double *p, double *out);
+void f2bp_o3_param_jacobian_batch(long n, const double *z, const double *p, double *out);
+
+/* ydot = [zdot, J Phi, 0 (1 + k), J S + dzdot/dp[:, sel]] for y = [z, Phi, k, sel (k), S (21 x k)] (991 inputs, 991 outputs) */
+void f2bp_o3_rhs_sensitivity(const double *z, const double *p, double *out);
+void f2bp_o3_rhs_sensitivity_batch(long n, const double *z, const double *p, double *out);
 
 #ifdef __cplusplus
 }

@@ -34,6 +34,14 @@ __all__ = [
     "NSTATE",
     "NSTATE_ATTITUDE",
     "NSTATE_VARIATIONAL",
+    "NSTATE_SENSITIVITY",
+    "NIN_PARAM_JACOBIAN",
+    "DENSE_PARAM_JACOBIAN",
+    "SENSITIVITY_BLOCKS",
+    "SENSITIVITY_LAYOUT",
+    "SENSITIVITY_MAX",
+    "nstate_sensitivity",
+    "sensitivity_parameters",
     "PHI",
     "P",
     "PARAM_BLOCKS",
@@ -112,6 +120,41 @@ NSTATE_VARIATIONAL: int = VARIATIONAL_BLOCKS[-1].stop
 #: slice of Phi in the variational state
 PHI: slice = VARIATIONAL_BLOCKS[0].slice
 
+#: parameter sensitivities S = dz(t)/dp_sel (NSTATE x k, k <= SENSITIVITY_MAX selected physical
+#: parameters, see :data:`SENSITIVITY_LAYOUT`) integrated with z and Phi by ``rhs_sensitivity``
+SENSITIVITY_MAX: int = 24
+#: blocks appended to [z, Phi] in the sensitivity state read by ``rhs_sensitivity``, drawn at
+#: their largest (k = SENSITIVITY_MAX): ``y = [z, Phi, k, sel (k), S (NSTATE x k, row-major)]``
+#: with ``k`` and the selected parameter indices ``sel_c`` (entries of p) stored as doubles
+#: (integers; their derivatives are 0, so every stepper keeps them exactly); with k columns y
+#: has :func:`nstate_sensitivity` ``(k)`` entries and S starts at ``PHI.stop + 1 + k``
+SENSITIVITY_BLOCKS: tuple[Block, ...] = _blocks(
+    (("k", ()), ("sel", (SENSITIVITY_MAX,)), ("S", (NSTATE, SENSITIVITY_MAX))), NSTATE_VARIATIONAL)
+#: the largest sensitivity state (k = SENSITIVITY_MAX), the ``nin`` of ``rhs_sensitivity``
+NSTATE_SENSITIVITY: int = SENSITIVITY_BLOCKS[-1].stop
+#: name of the dense parameter Jacobian a derivation spec gives (``out[i * nparams(order) + q]
+#: = d zdot_i / d p[q]`` per :data:`SENSITIVITY_LAYOUT`); generated as a function of its own
+#: (C ``f2bp_oN_dzdot_dp``) that ``param_jacobian`` and ``rhs_sensitivity`` call
+DENSE_PARAM_JACOBIAN: str = "dzdot_dp"
+#: input of ``param_jacobian``: x = [z, k, sel (k)] (at most this many entries)
+NIN_PARAM_JACOBIAN: int = NSTATE + 1 + SENSITIVITY_MAX
+#: what a sensitivity column is (``param_jacobian``, ``rhs_sensitivity``, derivation/sensitivity.py)
+SENSITIVITY_LAYOUT: str = (
+    "column c is d/dq for the physical parameter q read at p[sel_c], all other physical "
+    "parameters (G, m1, m2, I1, I2 upper triangle, T1_ijk, T2_ijk) held fixed; an inertia "
+    "entry I_ab (a <= b, its row-major slot) moves I_ab and I_ba together and includes the chain "
+    "rule through I^-1 (dK = -K dI K); the lower-triangle slots of I1/I2 and the slots of "
+    "I1^-1/I2^-1 are not parameters (zero columns)"
+)
+
+
+def nstate_sensitivity(k: int) -> int:
+    """Entries of the sensitivity state ``[z, Phi, k, sel (k), S (NSTATE x k)]``."""
+    if not 0 <= k <= SENSITIVITY_MAX:
+        raise ValueError(f"k must be in 0..{SENSITIVITY_MAX}, got {k!r}")
+    return NSTATE_VARIATIONAL + 1 + k + NSTATE * k
+
+
 #: blocks appended to y = [z, R1] in the input x = [z, R1, dp, r_imp] of the generated
 #: ``impact``: an impulse on body 2 (inertial frame) at a point of body 2 (body-2 frame)
 IMPACT_BLOCKS: tuple[Block, ...] = _blocks((("dp", (3,)), ("r_imp", (3,))), NSTATE_ATTITUDE)
@@ -183,6 +226,25 @@ def integral_offsets(order: int) -> tuple[int, int]:
     return PARAM_FIXED, PARAM_FIXED + n_integrals(order)
 
 
+def sensitivity_parameters(order: int) -> dict[str, int]:
+    """The physical parameters a sensitivity may be taken in (:data:`SENSITIVITY_LAYOUT`), by
+    name, with the entry of p their column reads: ``"G"``, ``"m1"``, ``"m2"``, ``"I1[a,b]"`` and
+    ``"I2[a,b]"`` (a <= b, the row-major slot), ``"T1_ijk"`` / ``"T2_ijk"`` (degree 3..order)."""
+    out = {name: param_block(name).start for name in ("G", "m1", "m2")}
+    for name in ("I1", "I2"):
+        base = param_block(name).start
+        for a in range(3):
+            for b in range(a, 3):
+                out[f"{name}[{a},{b}]"] = base + 3 * a + b
+    k = PARAM_FIXED
+    for body in (1, 2):
+        for n in range(3, order + 1):
+            for e in integral_indices(n):
+                out[f"T{body}_{e[0]}{e[1]}{e[2]}"] = k
+                k += 1
+    return out
+
+
 @dataclass(frozen=True)
 class Function:
     """A generated function ``f(y, p, out)``: reads ``nin`` doubles of state, writes
@@ -234,6 +296,28 @@ FUNCTIONS: dict[str, Function] = {
             NSTATE_VARIATIONAL,
             (NSTATE_VARIATIONAL,),
             "ydot = [zdot, J(z) Phi] for y = [z, Phi (21x21, row-major)], J = jacobian",
+        ),
+        Function(
+            "energy_gradient", NSTATE, (NSTATE,), "out[l] = dH/dz_l (ambient, all 21 slots)"),
+        Function(
+            "energy_hessian", NSTATE, (NSTATE, NSTATE), "out[l*21 + j] = d2H / dz_l dz_j"),
+        Function(
+            "casimir_gradient", NSTATE, (NSTATE,), "out[l] = dC/dz_l, C = |Pi1 + R Pi2|^2"),
+        Function(
+            "casimir_hessian", NSTATE, (NSTATE, NSTATE), "out[l*21 + j] = d2C / dz_l dz_j"),
+        Function(
+            "param_jacobian",
+            NIN_PARAM_JACOBIAN,
+            (NSTATE, SENSITIVITY_MAX),
+            f"out[i*{SENSITIVITY_MAX} + c] = d zdot_i / d p[sel_c] for x = [z, k, sel (k)], "
+            f"c < k (else 0)",
+        ),
+        Function(
+            "rhs_sensitivity",
+            NSTATE_SENSITIVITY,
+            (NSTATE_SENSITIVITY,),
+            "ydot = [zdot, J Phi, 0 (1 + k), J S + dzdot/dp[:, sel]] for "
+            "y = [z, Phi, k, sel (k), S (21 x k)]",
         ),
     )
 }

@@ -50,7 +50,9 @@ __all__ = [
     "render_order",
     "render_package_files",
     "tool_versions",
+    "sensitivity_context",
     "variational_context",
+    "SENSITIVITY",
     "VARIATIONAL",
 ]
 
@@ -69,6 +71,12 @@ _OPTIONAL = tuple(f.name for f in contract.FUNCTIONS.values() if f.nin != contra
 #: contract functions the templates build from generated ones, never given by a spec:
 #: ``rhs_variational`` = [rhs, jacobian times Phi] (the product loop is the template's)
 VARIATIONAL = "rhs_variational"
+#: contract functions the templates build from the spec's dense parameter Jacobian
+#: (:data:`f2bp_sym.contract.DENSE_PARAM_JACOBIAN`): the selected columns, and
+#: ``rhs_sensitivity`` = [rhs_variational, J S + dzdot/dp[:, sel]]
+SENSITIVITY = ("param_jacobian", "rhs_sensitivity")
+#: contract functions a spec may leave out (the analysis' gradients and Hessians)
+_OPTIONAL_Z = ("energy_gradient", "energy_hessian", "casimir_gradient", "casimir_hessian")
 
 #: statements per C function before it is split into static parts
 DEFAULT_MAX_STATEMENTS = 4000
@@ -239,6 +247,10 @@ def make_spec(
     if VARIATIONAL in raw:
         raise ValueError(f"function {VARIATIONAL!r} is built from rhs and jacobian by the "
                          f"templates; a spec does not give it")
+    for name in SENSITIVITY:
+        if name in raw:
+            raise ValueError(f"function {name!r} is built from {contract.DENSE_PARAM_JACOBIAN} "
+                             f"by the templates; a spec does not give it")
     for name, exprs in raw.items():
         if name in CONTRACT_FUNCTIONS:
             shape = CONTRACT_FUNCTIONS[name][0]
@@ -261,7 +273,8 @@ def make_spec(
             visible.update({c.name: c for c in (call_symbol(callee, k) for k in range(n_callee))})
         checked[name] = tuple(_rebind(e, visible, name) for e in exprs)
     missing = [f for f in CONTRACT_FUNCTIONS
-               if f not in _DERIVED and f not in _OPTIONAL and f not in checked]
+               if f not in _DERIVED and f not in _OPTIONAL and f not in _OPTIONAL_Z
+               and f not in checked]
     if missing:
         raise ValueError(f"spec lacks functions {missing}")
     if prog and "jacobian" not in checked:
@@ -476,6 +489,14 @@ def render_order(
     jac = next(k for k in kernels if k.name == "jacobian")
     c_functions.append(variational_context(jac, prefix))
     np_functions.append(variational_context(jac, prefix))
+    dense = next((k for k in kernels if k.name == contract.DENSE_PARAM_JACOBIAN), None)
+    if dense is not None:
+        for name in SENSITIVITY:
+            ctx = sensitivity_context(name, jac, dense, prefix, spec.nparams)
+            c_functions.append(ctx)
+            np_functions.append(ctx)
+    c_functions = _contract_ordered(c_functions)
+    np_functions = _contract_ordered(np_functions)
     written = []
     for template, context in (
         ("f2bp.c.jinja", {"functions": c_functions}),
@@ -531,6 +552,82 @@ def variational_context(jacobian: Kernel, prefix: str) -> dict[str, Any]:
         "parts": [],
         "operations": f"rhs, jacobian, then {2 * n * len(cols)} flops (J Phi over the "
                       f"{len(cols)} structurally nonzero entries of J)",
+    }
+
+
+def _contract_ordered(functions: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Template contexts in contract order; the dense parameter Jacobian (internal: not in
+    the NumPy module's tables) just before ``param_jacobian``, other further functions last.
+    Every context gets ``internal`` (True only for the dense parameter Jacobian)."""
+    by_name = {f["name"]: f for f in functions}
+    out = []
+    for name in CONTRACT_FUNCTIONS:
+        if name == SENSITIVITY[0] and contract.DENSE_PARAM_JACOBIAN in by_name:
+            out.append(by_name.pop(contract.DENSE_PARAM_JACOBIAN))
+        if name in by_name:
+            out.append(by_name.pop(name))
+    out.extend(by_name.values())
+    for f in out:
+        f["internal"] = f["name"] == contract.DENSE_PARAM_JACOBIAN and SENSITIVITY[0] in \
+            {g["name"] for g in out}
+    return out
+
+
+def sensitivity_context(name: str, jacobian: Kernel, dense: Kernel, prefix: str,
+                        nparams: int) -> dict[str, Any]:
+    """Template context of ``param_jacobian`` or ``rhs_sensitivity`` (C and NumPy).
+
+    ``param_jacobian`` copies the k selected columns of the dense ``d zdot/dp`` (the spec's
+    :data:`f2bp_sym.contract.DENSE_PARAM_JACOBIAN`, 21 x nparams); ``rhs_sensitivity`` is the
+    variational system with the parameter sensitivities ``S = dz/dp_sel``:
+    ``dS/dt = J(z) S + d zdot/dp[:, sel]``, ``S(t0) = 0`` (Hairer, Norsett & Wanner, Solving
+    ODEs I, Sec. I.14, eq. (14.8)), the product over J's structurally nonzero entries
+    (:func:`jacobian_sparsity`) as in ``rhs_variational``."""
+    f = contract.FUNCTIONS[name]
+    n = contract.NSTATE
+    if len(dense.outputs) != n * nparams:
+        raise ValueError(f"{dense.name} has {len(dense.outputs)} outputs, expected "
+                         f"{n} x {nparams}")
+    rows = jacobian_sparsity(jacobian)
+    rowptr = [0]
+    for r in rows:
+        rowptr.append(rowptr[-1] + len(r))
+    cols = [j for r in rows for j in r]
+    common = {
+        "n": n,
+        "np": nparams,
+        "kmax": contract.SENSITIVITY_MAX,
+        "dense": f"{prefix}_{dense.name}",
+        "dense_py": dense.name,
+    }
+    if name == SENSITIVITY[0]:
+        key, extra = "param_jacobian", {}
+        ops = f"{dense.name}, then a copy of the selected columns"
+    else:
+        key = "sensitivity"
+        extra = {
+            "prefix": prefix,
+            "phi_offset": contract.PHI.start,
+            "k_offset": contract.SENSITIVITY_BLOCKS[0].start,
+            "rhs": f"{prefix}_rhs",
+            "jacobian": f"{prefix}_jacobian",
+            "rowptr": rowptr,
+            "cols": cols,
+            "nnz": len(cols),
+        }
+        ops = (f"rhs, jacobian, {dense.name}, then J Phi and J S over the {len(cols)} "
+               f"structurally nonzero entries of J")
+    return {
+        "name": f.name,
+        "cname": f"{prefix}_{f.name}",
+        "description": f.description,
+        "nin": f.nin,
+        "nout": f.nout,
+        "shape": list(f.shape),
+        key: {**common, **extra},
+        "calls": [],
+        "parts": [],
+        "operations": ops,
     }
 
 

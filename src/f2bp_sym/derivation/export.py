@@ -10,6 +10,9 @@ names (``Vz``, ``Vz_a``, ``Vzz_a_b``, ``Hz_l``). ``state`` lists the 36 input na
 read by ``impact``, :mod:`.impact`); each function reads the first ``nin`` of them
 (:data:`f2bp_sym.contract.FUNCTIONS`). ``calls`` names, per function, the functions whose
 outputs it reads as symbols ``<function>__<k>`` (``rhs_attitude``: :mod:`.attitude`).
+The gradients and Hessians of energy and Casimir and the dense parameter Jacobian
+``dzdot_dp`` (21 x nparams) come from :mod:`.sensitivity`; the latter reads the program's
+forward-mode derivative statements ``d_<s>__<q>`` / ``t_<s>__<q>``, appended to the program.
 Expressions are written in ``sympy.srepr`` form over real symbols (docs/architecture.md). The
 file is deterministic.
 """
@@ -24,9 +27,17 @@ import sympy as sp
 from .. import contract
 from ..definitions import state as s
 from .attitude import ATTITUDE_CALLS, attitude_rhs, call_symbol
-from .generic_potential import GenericSystem, derive_generic
+from .generic_potential import GenericSystem, derive_generic, hamiltonian_gradient_symbol
 from .impact import impact_outputs
 from .potential_program import potential_program
+from .sensitivity import casimir_hessian, energy_hessian, param_jacobian
+
+
+def _energy_gradient(g: GenericSystem) -> list[sp.Expr]:
+    """``dH/dz_l``: the program's ``Hz_l`` (0 where H does not depend on z_l)."""
+    defined = {sym for sym, _ in g.gradient_statements}
+    return [hamiltonian_gradient_symbol(l) if hamiltonian_gradient_symbol(l) in defined
+            else sp.Integer(0) for l in range(len(s.Z))]
 
 
 def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
@@ -40,7 +51,16 @@ def function_table(g: GenericSystem) -> dict[str, list[sp.Expr]]:
         "velocities": g.velocity_outputs(),
         "rhs_attitude": attitude_rhs(),
         "impact": impact_outputs(g),
+        "energy_gradient": _energy_gradient(g),
+        "energy_hessian": energy_hessian(g),
+        "casimir_gradient": [sp.diff(g.C, z) for z in s.Z],
+        "casimir_hessian": casimir_hessian(g),
     }
+
+
+#: the dense parameter Jacobian (21 x nparams(order), :mod:`.sensitivity`), read by the
+#: generated ``param_jacobian`` and ``rhs_sensitivity``
+PARAM_JACOBIAN_DENSE = contract.DENSE_PARAM_JACOBIAN
 
 
 #: functions that read the outputs of other functions (:func:`.attitude.call_symbol`)
@@ -57,7 +77,8 @@ def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
                   funcs: dict[str, list[sp.Expr]], order: int) -> None:
     layout = s.param_layout(order)
     known = set(layout.index) | set(s.Z)
-    nin = {name: contract.FUNCTIONS[name].nin for name in funcs}
+    nin = {name: contract.FUNCTIONS[name].nin if name in contract.FUNCTIONS else contract.NSTATE
+           for name in funcs}
     calls = {name: {call_symbol(c, k) for c in CALLS.get(name, ())
                     for k in range(contract.FUNCTIONS[c].nout)} for name in funcs}
     for sym, expr in statements:
@@ -78,6 +99,9 @@ def export_json(order: int, path: Path) -> Path:
     g = derive_generic()
     prog = program_statements(order)
     funcs = function_table(g)
+    extra, dense = param_jacobian(g, prog, order)
+    prog = prog + extra
+    funcs[PARAM_JACOBIAN_DENSE] = dense
     _check_closed(prog, funcs, order)
     layout = s.param_layout(order)
     if (layout.size != contract.nparams(order) or len(s.Z) != contract.NSTATE

@@ -23,11 +23,19 @@ Energy-Casimir (Arnold's method; Scheeres 2009, Celest. Mech. Dyn. Astron. 104, 
 F2BP): at the equilibrium ``dH + mu dC = 0`` on M; if the second variation of ``H + mu C``
 restricted to the leaf (``W^T Hess W``) is definite, the equilibrium is nonlinearly (Lyapunov)
 stable; otherwise the test is inconclusive (indefinite: a saddle of the energy, which
-gyroscopic effects may still stabilise spectrally).  The Hessian is taken by central
-differences of the generated energy and Casimir in the scaled chart (exact Hessians of the
-model are not generated), Richardson-extrapolated from steps h and 2h; the same extrapolation
-from 2h and 4h differs from it by more than its error, and that difference is the error
-estimate that a definite verdict must clear (10 times over).
+gyroscopic effects may still stabilise spectrally).  The Hessian is exact: with
+``F = H + mu C`` and the generated ambient gradient and Hessian (``energy_gradient``,
+``energy_hessian``, ``casimir_gradient``, ``casimir_hessian``), the chain rule through the
+chart ``z(x)`` gives
+
+    d2F/dx_a dx_b = E_a^T (d2F/dz2) E_b + sum_ij (dF/dR)_ij (d2R/dx_a dx_b)_ij,
+
+where only the rotation coordinates curve: ``d2R/dtheta_a dtheta_b = R0 (hat(e_a) hat(e_b) +
+hat(e_b) hat(e_a)) / 2`` at theta = 0 (second order of ``R0 exp(hat(theta))``).  The second
+term matters because dF vanishes on M only, not across SO(3) in R^9.  ``mu`` is the
+least-squares multiplier of ``dH + mu dC = 0`` with the generated gradients in the chart.
+The error estimate is the rounding level of the restricted Hessian (``1e-13`` times its
+norm, plus its asymmetry); a definite verdict must clear it 10 times over.
 """
 
 from __future__ import annotations
@@ -36,14 +44,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import contract
 from ..core import backends
-from .chart import NCHART, chart_basis, chart_scales, retract_many
+from .chart import NCHART, chart_basis, chart_scales, hat, retract_many
 from .equilibria import RelativeEquilibrium
 
 __all__ = [
     "Eigenpair",
     "Linearisation",
     "chart_gradient",
+    "chart_hessian",
+    "generated_chart_gradient",
     "classify",
     "energy_casimir_hessian",
     "leaf_basis",
@@ -52,8 +63,9 @@ __all__ = [
 
 #: eigenvalues below this fraction of n count as zero / their real (imaginary) parts vanish
 ZERO_TOL = 1e-7
-#: finite-difference steps (scaled chart units) of the Hessian and of the Casimir gradient
-HESSIAN_STEPS = (1e-4, 2e-4, 4e-4)
+#: relative rounding level assumed for the generated Hessian restricted to the leaf
+HESSIAN_ROUNDING = 1e-13
+#: finite-difference step (scaled chart units) of the Casimir gradient of the leaf basis
 GRADIENT_STEP = 1e-5
 
 
@@ -73,7 +85,7 @@ class Linearisation:
     """``A`` (the 14 x 14 leaf map in scaled coordinates), ``eigenvalues`` (all 14),
     ``pairs`` (:class:`Eigenpair`, one per +- pair), ``spectrally_stable``,
     ``hessian_eigenvalues`` of ``H + mu C`` on the leaf (scaled by |H|), ``hessian_error`` (their
-    finite-difference error estimate), ``mu``, ``energy_casimir`` (``"positive definite"``,
+    rounding-level error estimate), ``mu``, ``energy_casimir`` (``"positive definite"``,
     ``"negative definite"``, ``"indefinite"`` or ``"degenerate"``) and ``nonlinearly_stable``
     (True only when definite)."""
 
@@ -101,20 +113,60 @@ class Linearisation:
         return f"{spec}; energy-Casimir test inconclusive ({self.energy_casimir})"
 
 
+_WHICH = ("casimir", "energy")
+
+
+def _which(which: str) -> str:
+    if which not in _WHICH:
+        raise ValueError(f"which must be one of {_WHICH}, got {which!r}")
+    return which
+
+
 def _points(z: np.ndarray, dxs: np.ndarray, s: np.ndarray) -> np.ndarray:
     return retract_many(z, dxs * s[None, :])
 
 
 def chart_gradient(eq: RelativeEquilibrium, which: str = "casimir") -> np.ndarray:
     """Gradient of the generated scalar function ``which`` (``"casimir"`` or ``"energy"``) in
-    the scaled chart at the equilibrium, by central differences (step :data:`GRADIENT_STEP`)."""
+    the scaled chart at the equilibrium, by central differences (step :data:`GRADIENT_STEP`;
+    the leaf basis uses it)."""
     z, p = eq.z, eq.params
     s = chart_scales(z)
     h = GRADIENT_STEP
     eye = np.eye(NCHART)
-    vals = backends.evaluate(which, _points(z, np.vstack([h * eye, -h * eye]), s), p,
+    vals = backends.evaluate(_which(which), _points(z, np.vstack([h * eye, -h * eye]), s), p,
                              eq.backend)
     return (vals[:NCHART] - vals[NCHART:]) / (2.0 * h)
+
+
+def generated_chart_gradient(eq: RelativeEquilibrium, which: str = "casimir") -> np.ndarray:
+    """Gradient of ``which`` (``"casimir"`` or ``"energy"``) in the scaled chart at the
+    equilibrium, exact: ``s * (E^T grad)`` with the generated ambient gradient
+    (``casimir_gradient`` / ``energy_gradient``) and E = :func:`.chart.chart_basis`."""
+    z, p = eq.z, eq.params
+    g = backends.evaluate(f"{_which(which)}_gradient", z, p, eq.backend)
+    return (chart_basis(z).T @ g) * chart_scales(z)
+
+
+def chart_hessian(eq: RelativeEquilibrium, which: str = "energy") -> np.ndarray:
+    """Hessian of ``which`` in the scaled chart at the equilibrium (15 x 15), exact: the
+    generated ambient Hessian through the chart, plus the curvature of the rotation
+    coordinates (module docstring)."""
+    z, p = eq.z, eq.params
+    which = _which(which)
+    g = backends.evaluate(f"{which}_gradient", z, p, eq.backend)
+    hz = backends.evaluate(f"{which}_hessian", z, p, eq.backend)
+    E = chart_basis(z)
+    Hx = E.T @ hz @ E
+    R0 = z[contract.R].reshape(3, 3)
+    gR = g[contract.R].reshape(3, 3)
+    eye = np.eye(3)
+    for a in range(3):
+        for b in range(3):
+            ha, hb = hat(eye[a]), hat(eye[b])
+            Hx[a, b] += float(np.sum(gR * (R0 @ (ha @ hb + hb @ ha)) / 2.0))
+    s = chart_scales(z)
+    return Hx * s[:, None] * s[None, :]
 
 
 def leaf_basis(eq: RelativeEquilibrium) -> np.ndarray:
@@ -148,36 +200,13 @@ def classify(values: np.ndarray, scale: float) -> list[tuple[complex, str]]:
 def energy_casimir_hessian(eq: RelativeEquilibrium, W: np.ndarray
                            ) -> tuple[np.ndarray, float, float]:
     """``(eigenvalues of W^T Hess(H + mu C) W / |H|, error estimate, mu)`` (module
-    docstring)."""
-    z, p = eq.z, eq.params
-    s = chart_scales(z)
-    gH = chart_gradient(eq, "energy")
-    gC = chart_gradient(eq, "casimir")
+    docstring; the generated Hessians, no differences)."""
+    gH = generated_chart_gradient(eq, "energy")
+    gC = generated_chart_gradient(eq, "casimir")
     mu = -float(gH @ gC) / float(gC @ gC)
-    hs = []
-    eye = np.eye(NCHART)
-    for h in HESSIAN_STEPS:
-        dxs = []
-        for i in range(NCHART):
-            for j in range(i, NCHART):
-                for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-                    dxs.append(h * (si * eye[i] + sj * eye[j]))
-        pts = _points(z, np.array(dxs), s)
-        F = (backends.evaluate("energy", pts, p, eq.backend)
-             + mu * backends.evaluate("casimir", pts, p, eq.backend))
-        F = F.reshape(-1, 4)
-        Hm = np.zeros((NCHART, NCHART))
-        k = 0
-        for i in range(NCHART):
-            for j in range(i, NCHART):
-                a, b, c, d = F[k]
-                Hm[i, j] = Hm[j, i] = (a - b - c + d) / (4.0 * h * h)
-                k += 1
-        hs.append(Hm)
-    scale = abs(eq.energy)
-    H1, H2, H3 = (W.T @ Hm @ W / scale for Hm in hs)
-    H = (4.0 * H1 - H2) / 3.0  # Richardson: the O(h^2) error cancels
-    err = float(np.linalg.norm(H - (4.0 * H2 - H3) / 3.0, 2))  # bounds H's error
+    Hm = chart_hessian(eq, "energy") + mu * chart_hessian(eq, "casimir")
+    H = W.T @ Hm @ W / abs(eq.energy)
+    err = HESSIAN_ROUNDING * float(np.linalg.norm(H, 2)) + float(np.linalg.norm(H - H.T, 2))
     return np.linalg.eigvalsh(0.5 * (H + H.T)), err, mu
 
 

@@ -49,7 +49,11 @@ state-transition matrix ``Phi(t) = dz(t)/dz(t0)`` obeys ``dPhi/dt = J(z) Phi``, 
 with the generated ``rhs_variational``; the error norm of dop853/gbs runs over z only
 (``error_mask``), so the steps, and z itself, are those of the plain run bit for bit, and Phi is
 the method's own discrete derivative of that step sequence (``Solution.stm``).  Assigning
-``.z`` restarts Phi at the identity (the STM from the new state).
+``.z`` restarts Phi at the identity (the STM from the new state).  With
+``sensitivities=("m2", ...)`` the parameter sensitivities ``S = dz(t)/dq`` (``dS/dt = J S +
+d zdot/dq``, ``S(t0) = 0``) ride along (generated ``rhs_sensitivity``, state
+``[z, Phi, k, sel, S]`` of :data:`f2bp_sym.contract.SENSITIVITY_BLOCKS`), also outside the
+error norm; assigning ``.z`` restarts S at zero.
 
 Tolerances: ``rtol``/``atol`` belong to the adaptive methods (dop853, gbs) only; rk4 and
 splitting take the step ``h`` and refuse tolerances.  ``rtol`` below what double precision can
@@ -82,6 +86,7 @@ from .checks import (
 )
 from .errors import F2BPExpansionWarning, F2BPInputError
 from .events import Event, EventRecord
+from .sensitivity import resolve_sensitivities
 from .solution import Solution
 
 __all__ = ["RTOL_MIN_COMPENSATED", "RTOL_MIN_PLAIN", "STATUSES", "VARIATIONAL_METHODS",
@@ -178,7 +183,12 @@ class Integrator:
     ``precision`` (dop853: ``"auto"``, ``"plain"``, ``"compensated"``), ``sequence`` (gbs:
     ``"romberg"``, ``"bulirsch"``, ``"harmonic"``), ``max_steps`` (per propagate call),
     ``variational`` (integrate the state-transition matrix with z: dop853, gbs, rk4 on the C
-    backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``).
+    backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``), ``sensitivities``
+    (with ``variational=True``: names of physical parameters, e.g. ``("m2", "I2", "T2_300")``,
+    resolved by :func:`~f2bp_sym.runtime.core.sensitivity.resolve_sensitivities`; the
+    sensitivities ``S = dz(t)/dq`` obey ``dS/dt = J S + d zdot/dq``, ``S(t0) = 0``, generated
+    ``rhs_sensitivity``; ``.sensitivities``, ``Solution.sensitivities``; what each column holds
+    fixed: :data:`f2bp_sym.contract.SENSITIVITY_LAYOUT`).
 
     Expansion limit: when ``p`` carries the bounding radii (``p.radii``) and ``min_separation``
     is not ``"radii"``, the first fall of ``|Gamma|`` below ``r1 + r2`` (an internal,
@@ -206,6 +216,7 @@ class Integrator:
         sequence: str = "romberg",
         max_steps: int = 10_000_000,
         variational: bool = False,
+        sensitivities: Sequence[str] | None = None,
     ) -> None:
         if method not in contract.METHODS:
             raise F2BPInputError(f"method must be one of {contract.METHODS}, got {method!r}")
@@ -220,6 +231,14 @@ class Integrator:
         if not isinstance(variational, bool):
             raise F2BPInputError(f"variational must be True or False, got {variational!r}")
         self._variational = variational
+        self._sens_names: tuple[str, ...] = ()
+        self._sens_index: tuple[int, ...] = ()
+        if sensitivities is not None:
+            if not variational:
+                raise F2BPInputError("sensitivities=... needs variational=True (S = dz/dp is "
+                                     "integrated with the state-transition matrix)")
+            self._sens_names, self._sens_index = resolve_sensitivities(sensitivities,
+                                                                       self._order)
         if variational:
             if method not in VARIATIONAL_METHODS:
                 raise F2BPInputError(
@@ -357,6 +376,8 @@ class Integrator:
         y0 = np.concatenate([z0, r1.ravel()]) if dim == _NY else z0
         if variational:
             y0 = np.concatenate([z0, np.eye(_NZ).ravel()])
+            if self._sens_names:
+                y0 = np.concatenate([y0, self._sens_tail()])
         self._stepper = self._make_stepper(method, y0, t0, rtol=rtol, atol=atol, h=h,
                                            r1=r1, splitting_order=splitting_order,
                                            precision=precision, sequence=sequence)
@@ -364,6 +385,13 @@ class Integrator:
         self._stm_t0 = t0
         self.status = "success"
         self.message = "not started"
+
+    def _sens_tail(self) -> np.ndarray:
+        """``[k, sel (k), S = 0 (21 x k)]``: the sensitivity blocks at the start
+        (:data:`f2bp_sym.contract.SENSITIVITY_BLOCKS`)."""
+        k = len(self._sens_index)
+        return np.concatenate([[float(k)], np.asarray(self._sens_index, dtype=np.float64),
+                               np.zeros(_NZ * k)])
 
     def _warn_expansion(self, contact: float, sep: float, t: float, where: str) -> None:
         if self._expansion_warned:
@@ -394,12 +422,13 @@ class Integrator:
         if self._variational:
             from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
 
-            fn = function_pointer(be.lib, f"f2bp_o{self._order}_rhs_variational")
+            name = "rhs_sensitivity" if self._sens_names else "rhs_variational"
+            fn = function_pointer(be.lib, f"f2bp_o{self._order}_{name}")
             # error control on z only: the steps are those of the plain run
-            mask = np.zeros(_NV, dtype=np.uint8)
+            mask = np.zeros(y0.size, dtype=np.uint8)
             mask[:_NZ] = 1
-            if np.ndim(atol) > 0:  # the entries of Phi are outside the norm: any value
-                atol = np.concatenate([atol, np.ones(_NV - _NZ)])
+            if np.ndim(atol) > 0:  # the entries of Phi (and S) are outside the norm: any value
+                atol = np.concatenate([atol, np.ones(y0.size - _NZ)])
         if method == "dop853":
             return steppers.Dop853(be.lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0,
                                    precision=precision, events=evs, error_mask=mask)
@@ -440,6 +469,8 @@ class Integrator:
         y[:_NZ] = z
         if self._variational:  # the STM of the new state starts at the identity
             y[_PHI] = np.eye(_NZ).ravel()
+            if self._sens_names:  # and the sensitivities at zero
+                y[_NV:] = self._sens_tail()
         if self._min_sep > 0.0 and float(np.linalg.norm(z[_ZGAMMA])) < self._min_sep:
             raise F2BPInputError(
                 f"z: the separation |Gamma| = {float(np.linalg.norm(z[_ZGAMMA])):.6g} is below "
@@ -465,6 +496,24 @@ class Integrator:
         if not self._variational:
             return None
         return self._stepper.current()[1][_PHI].reshape(_NZ, _NZ).copy()
+
+    @property
+    def sensitivity_names(self) -> tuple[str, ...]:
+        """One name per column of :attr:`sensitivities` (empty without ``sensitivities=``)."""
+        return self._sens_names
+
+    @property
+    def sensitivities(self) -> np.ndarray | None:
+        """``dz(t)/dq`` (21 x k copy) for the parameters :attr:`sensitivity_names`, from the
+        same start as :attr:`stm`; None without ``sensitivities=``."""
+        if not self._sens_names:
+            return None
+        return self._stepper.current()[1][self._sens_slice()].reshape(_NZ, -1).copy()
+
+    def _sens_slice(self) -> slice:
+        k = len(self._sens_index)
+        start = contract.SENSITIVITY_BLOCKS[0].start + 1 + k
+        return slice(start, start + _NZ * k)
 
     @property
     def R1(self) -> np.ndarray | None:
@@ -539,6 +588,9 @@ class Integrator:
         stm = None
         if self._variational:  # rows are [z, Phi]
             stm = np.ascontiguousarray(rows[:, _PHI]).reshape(n, _NZ, _NZ)
+        sens = None
+        if self._sens_names:
+            sens = np.ascontiguousarray(rows[:, self._sens_slice()]).reshape(n, _NZ, -1)
         return Solution(
             t=t_rows,
             z=np.ascontiguousarray(rows[:, :_NZ]),
@@ -557,6 +609,8 @@ class Integrator:
             events=tuple(self._records[nrec:]),
             stm=stm,
             stm_t0=self._stm_t0 if self._variational else None,
+            sensitivities=sens,
+            sensitivity_names=self._sens_names if self._sens_names else None,
         )
 
     def _propagate(self, t_eval: np.ndarray, progress, max_steps: int | None
@@ -713,6 +767,7 @@ def simulate(
     precision: str = "auto",
     sequence: str = "romberg",
     variational: bool = False,
+    sensitivities: Sequence[str] | None = None,
 ) -> Solution:
     """Integrate the F2BP from ``z0`` at ``t0`` (default ``t_eval[0]``) and return the outputs
     at ``t_eval``: ``Integrator(z0, p, method, ..., attitude=reconstruct).propagate_grid(t_eval)``.
@@ -732,7 +787,9 @@ def simulate(
     ``progress``: True prints a progress line on stderr; a callable is called as
     ``progress(t, fraction)`` between chunks (raising KeyboardInterrupt there stops the run like
     Ctrl-C).  ``variational``: also integrate the state-transition matrix
-    ``dz(t)/dz(t0)`` (``Solution.stm``, dop853/gbs/rk4, C backend).  Other keywords: see
+    ``dz(t)/dz(t0)`` (``Solution.stm``, dop853/gbs/rk4, C backend); ``sensitivities``
+    (with ``variational=True``): parameter names whose sensitivities ``dz(t)/dq`` are
+    integrated too (``Solution.sensitivities``, :class:`Integrator`).  Other keywords: see
     :class:`Integrator`.
     """
     if method not in contract.METHODS:
@@ -746,5 +803,5 @@ def simulate(
                        events=events, backend=backend, R1_0=R1_0,
                        min_separation=min_separation, splitting_order=splitting_order,
                        precision=precision, sequence=sequence, max_steps=max_steps,
-                       variational=variational)
+                       variational=variational, sensitivities=sensitivities)
     return integ.propagate_grid(t_eval, progress=progress)

@@ -225,6 +225,8 @@ class Solution:
         events: Sequence[Any] = (),
         stm: np.ndarray | None = None,
         stm_t0: float | None = None,
+        sensitivities: np.ndarray | None = None,
+        sensitivity_names: Sequence[str] | None = None,
     ) -> None:
         self.t = t
         self.z = z
@@ -246,6 +248,19 @@ class Solution:
             raise F2BPInputError(f"stm must have shape ({np.shape(z)[0]}, {contract.NSTATE}, "
                                  f"{contract.NSTATE}) to match z, got {np.shape(stm)}")
         self.stm = stm
+        if (sensitivities is None) != (sensitivity_names is None):
+            raise F2BPInputError("sensitivities and sensitivity_names go together")
+        if sensitivities is not None and np.shape(sensitivities) != (
+                np.shape(z)[0], contract.NSTATE, len(sensitivity_names)):
+            raise F2BPInputError(f"sensitivities must have shape ({np.shape(z)[0]}, "
+                                 f"{contract.NSTATE}, {len(sensitivity_names)}), got "
+                                 f"{np.shape(sensitivities)}")
+        #: ``S[n, i, c] = dz_i(t_n) / dq_c`` (n, 21, k) for the parameters
+        #: :attr:`sensitivity_names` (``sensitivities=`` of the run; what is held fixed:
+        #: :data:`f2bp_sym.contract.SENSITIVITY_LAYOUT`), from the same start as :attr:`stm`
+        self.sensitivities = sensitivities
+        #: one name per column of :attr:`sensitivities` (``"m2"``, ``"I2[0,1]"``, ``"T2_300"``)
+        self.sensitivity_names = None if sensitivity_names is None else tuple(sensitivity_names)
         #: the time where the STM is the identity (the integrator's start, or the last
         #: assignment of its state); t[0] when not given
         self.stm_t0 = (float(stm_t0) if stm_t0 is not None
