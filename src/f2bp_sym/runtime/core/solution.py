@@ -237,6 +237,8 @@ class Solution:
         solar: np.ndarray | None = None,
         solar0: np.ndarray | None = None,
         R1_0: np.ndarray | None = None,
+        sensitivities: np.ndarray | None = None,
+        sensitivity_names: Sequence[str] | None = None,
     ) -> None:
         self.t = t
         self.z = z
@@ -263,6 +265,19 @@ class Solution:
         self.solar0 = solar0
         #: R1 at the start (with the Sun; the row of energy_solar at z0)
         self.R1_0 = R1_0
+        if (sensitivities is None) != (sensitivity_names is None):
+            raise F2BPInputError("sensitivities and sensitivity_names go together")
+        if sensitivities is not None and np.shape(sensitivities) != (
+                np.shape(z)[0], contract.NSTATE, len(sensitivity_names)):
+            raise F2BPInputError(f"sensitivities must have shape ({np.shape(z)[0]}, "
+                                 f"{contract.NSTATE}, {len(sensitivity_names)}), got "
+                                 f"{np.shape(sensitivities)}")
+        #: ``S[n, i, c] = dz_i(t_n) / dq_c`` (n, 21, k) for the parameters
+        #: :attr:`sensitivity_names` (``sensitivities=`` of the run; what is held fixed:
+        #: :data:`f2bp_sym.contract.SENSITIVITY_LAYOUT`), from the same start as :attr:`stm`
+        self.sensitivities = sensitivities
+        #: one name per column of :attr:`sensitivities` (``"m2"``, ``"I2[0,1]"``, ``"T2_300"``)
+        self.sensitivity_names = None if sensitivity_names is None else tuple(sensitivity_names)
         #: the time where the STM is the identity (the integrator's start, or the last
         #: assignment of its state); t[0] when not given
         self.stm_t0 = (float(stm_t0) if stm_t0 is not None
