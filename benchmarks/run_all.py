@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
                          "of the derivation, else run")
     ap.add_argument("--no-native", action="store_true",
                     help="skip the -march=native diagnostic build of the C RHS")
-    ap.add_argument("--sections", default="1234567", help="which sections to run, e.g. 12")
+    ap.add_argument("--sections", default="12345678", help="which sections to run, e.g. 12")
     a = ap.parse_args(argv)
 
     t_start = time.perf_counter()
@@ -142,11 +142,24 @@ def main(argv: list[str] | None = None) -> int:
 
     section("7stm", "7 (state-transition matrix)", s7)
 
+    def s8():  # issue 15: heyoka at its best (closed-form V2, compact_mode=False, km/h/1e9 kg)
+        if hy is None:
+            return {"skipped": "heyoka is not installed"}
+        import bench_heyoka_best
+
+        return bench_heyoka_best.run(a.quick)
+
+    section("8heyoka_best", "8 (heyoka at its best, equal accuracy)", s8)
+
     R["load_end"] = bc.load_average()
     R["total_s"] = time.perf_counter() - t_start
     import bench_report
 
     text = bench_report.render(R)
+    if R.get("heyoka_best", {}).get("integrate"):
+        import bench_heyoka_best
+
+        text = text.rstrip("\n") + "\n\n" + bench_heyoka_best.markdown(R["heyoka_best"])
     _atomic_write(a.out, text)
     if a.json is not None:
         _atomic_write(a.json, json.dumps(R, indent=1, default=_json_default))
