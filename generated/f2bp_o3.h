@@ -34,6 +34,24 @@
 #define F2BP_O3_RHS_TIDAL_NOUT 21
 /* rhs_tidal reads p = [p (59), 7 more] */
 #define F2BP_O3_RHS_TIDAL_NPARAMS 66
+#define F2BP_O3_RHS_SOLAR_NIN 37
+#define F2BP_O3_RHS_SOLAR_NOUT 37
+#define F2BP_O3_ENERGY_SOLAR_NIN 37
+#define F2BP_O3_ENERGY_SOLAR_NOUT 1
+#define F2BP_O3_ENERGY_GRADIENT_NIN 21
+#define F2BP_O3_ENERGY_GRADIENT_NOUT 21
+#define F2BP_O3_ENERGY_HESSIAN_NIN 21
+#define F2BP_O3_ENERGY_HESSIAN_NOUT 441
+#define F2BP_O3_CASIMIR_GRADIENT_NIN 21
+#define F2BP_O3_CASIMIR_GRADIENT_NOUT 21
+#define F2BP_O3_CASIMIR_HESSIAN_NIN 21
+#define F2BP_O3_CASIMIR_HESSIAN_NOUT 441
+#define F2BP_O3_DZDOT_DP_NIN 21
+#define F2BP_O3_DZDOT_DP_NOUT 1239
+#define F2BP_O3_PARAM_JACOBIAN_NIN 46
+#define F2BP_O3_PARAM_JACOBIAN_NOUT 504
+#define F2BP_O3_RHS_SENSITIVITY_NIN 991
+#define F2BP_O3_RHS_SENSITIVITY_NOUT 991
 
 #ifdef __cplusplus
 extern "C" {
@@ -78,6 +96,42 @@ void f2bp_o3_rhs_variational_batch(long n, const double *z, const double *p, dou
 /* zdot = {z, H} plus the constant-lag tidal torques and their back-reaction, p = [p, k2 (2), lag (2), radius (2), sync_width] (21 inputs, 21 outputs) */
 void f2bp_o3_rhs_tidal(const double *z, const double *p, double *out);
 void f2bp_o3_rhs_tidal_batch(long n, const double *z, const double *p, double *out);
+
+/* ydot for y = [z, R1, rb, vb, GMsun] with the Sun's Hill quadrupole (derivation/solar.py) (37 inputs, 37 outputs) */
+void f2bp_o3_rhs_solar(const double *z, const double *p, double *out);
+void f2bp_o3_rhs_solar_batch(long n, const double *z, const double *p, double *out);
+
+/* H + V_ext (not conserved: the Sun moves) for y = [z, R1, rb, vb, GMsun] (37 inputs, 1 output) */
+void f2bp_o3_energy_solar(const double *z, const double *p, double *out);
+void f2bp_o3_energy_solar_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l] = dH/dz_l (ambient, all 21 slots) (21 inputs, 21 outputs) */
+void f2bp_o3_energy_gradient(const double *z, const double *p, double *out);
+void f2bp_o3_energy_gradient_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l*21 + j] = d2H / dz_l dz_j (21 inputs, 441 outputs) */
+void f2bp_o3_energy_hessian(const double *z, const double *p, double *out);
+void f2bp_o3_energy_hessian_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l] = dC/dz_l, C = |Pi1 + R Pi2|^2 (21 inputs, 21 outputs) */
+void f2bp_o3_casimir_gradient(const double *z, const double *p, double *out);
+void f2bp_o3_casimir_gradient_batch(long n, const double *z, const double *p, double *out);
+
+/* out[l*21 + j] = d2C / dz_l dz_j (21 inputs, 441 outputs) */
+void f2bp_o3_casimir_hessian(const double *z, const double *p, double *out);
+void f2bp_o3_casimir_hessian_batch(long n, const double *z, const double *p, double *out);
+
+/* dzdot_dp (21 inputs, 1239 outputs) */
+void f2bp_o3_dzdot_dp(const double *z, const double *p, double *out);
+void f2bp_o3_dzdot_dp_batch(long n, const double *z, const double *p, double *out);
+
+/* out[i*24 + c] = d zdot_i / d p[sel_c] for x = [z, k, sel (k)], c < k (else 0) (46 inputs, 504 outputs) */
+void f2bp_o3_param_jacobian(const double *z, const double *p, double *out);
+void f2bp_o3_param_jacobian_batch(long n, const double *z, const double *p, double *out);
+
+/* ydot = [zdot, J Phi, 0 (1 + k), J S + dzdot/dp[:, sel]] for y = [z, Phi, k, sel (k), S (21 x k)] (991 inputs, 991 outputs) */
+void f2bp_o3_rhs_sensitivity(const double *z, const double *p, double *out);
+void f2bp_o3_rhs_sensitivity_batch(long n, const double *z, const double *p, double *out);
 
 #ifdef __cplusplus
 }

@@ -111,7 +111,7 @@ def _check_closed(statements: list[tuple[sp.Symbol, sp.Expr]],
         if len(own) != nin[name]:
             raise RuntimeError(f"{name} has {len(own)} inputs, the contract says {nin[name]}")
         ok = known | set(own) | calls[name]
-        if contract.FUNCTIONS[name].p_extra:  # the tide block appended to p
+        if name in contract.FUNCTIONS and contract.FUNCTIONS[name].p_extra:  # the tide block
             ok = ok | set(tide_param_index(order))
         unknown = sorted(x.name for x in used if x not in ok)
         if unknown:
