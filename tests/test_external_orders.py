@@ -65,8 +65,9 @@ def test_tidal_terms_are_the_same_at_every_order():
         # the same terms evaluated in different generated units: agreement to round-off of
         # the (much larger) conservative rhs they are added to
         full = np.max(np.abs(f2.rhs(Z, _didymos(order)[1])), axis=0)
-        np.testing.assert_array_less(np.abs(part - ref), 1e-13 * full + 1e-12 * scale,
-                                     err_msg=f"order {order}")
+        bound = 1e-13 * full + 1e-12 * scale
+        worst = np.max(np.abs(part - ref) / bound)
+        assert worst < 1.0, f"order {order}: tidal terms differ by {worst:.3g} x the bound"
 
 
 def test_solar_terms_are_the_same_at_every_order():
@@ -100,9 +101,10 @@ def test_solar_terms_are_the_same_at_every_order():
     for order, part in zip(ORDERS[1:], parts[1:], strict=True):
         full = np.max(np.abs(f2.rhs(Z, _didymos(order)[1])), axis=0)
         scale = np.max(np.abs(ref), axis=0)
-        np.testing.assert_array_less(np.abs(part[:, : contract.NSTATE] - ref[:, : contract.NSTATE]),
-                                     1e-13 * full + 1e-12 * scale[: contract.NSTATE] + 1e-300,
-                                     err_msg=f"order {order}")
+        bound = 1e-13 * full + 1e-12 * scale[: contract.NSTATE] + 1e-300
+        diff = np.abs(part[:, : contract.NSTATE] - ref[:, : contract.NSTATE])
+        worst = np.max(diff / bound)
+        assert worst < 1.0, f"order {order}: solar terms differ by {worst:.3g} x the bound"
         np.testing.assert_array_equal(part[:, contract.NSTATE_ATTITUDE:],
                                       ref[:, contract.NSTATE_ATTITUDE:])
 
