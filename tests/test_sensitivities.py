@@ -113,15 +113,17 @@ def test_sensitivities_match_central_differences_of_trajectories(order):
         assert errs[0] < 1e-4 * big, (name, errs, big)
 
 
-@pytest.mark.parametrize("order", [2, 4])
-@pytest.mark.parametrize("backend", ["c", "numpy"])
+@pytest.mark.parametrize(("order", "backend"),
+                         [(2, "c"), (2, "numpy"), (4, "c"), (4, "numpy"), (3, "c"), (5, "c"),
+                          (6, "c")])
 def test_param_jacobian_against_central_differences_of_rhs(order, backend):
     """Every physical column (and the inertia columns' I^-1 chain rule) against the generated
     rhs at perturbed Params; the columns of I^-1 and of the lower triangles are zero."""
     z0, p, _, _ = didymos(order)
     table = contract.sensitivity_parameters(order)
-    names = [n for n in table if not n.startswith("T")] + [n for n in table if
-                                                           n.startswith("T")][:6]
+    integrals = [n for n in table if n.startswith("T")]
+    # the lowest-degree integrals and the two of the highest degree (body 2's last ones)
+    names = [n for n in table if not n.startswith("T")] + integrals[:6] + integrals[-2:]
     for start in range(0, len(names), contract.SENSITIVITY_MAX):
         chunk = names[start:start + contract.SENSITIVITY_MAX]
         x = np.zeros(contract.NIN_PARAM_JACOBIAN)
@@ -137,7 +139,10 @@ def test_param_jacobian_against_central_differences_of_rhs(order, backend):
             fd = (backends.evaluate("rhs", z0, perturbed(p, name, h).vector)
                   - backends.evaluate("rhs", z0, perturbed(p, name, -h).vector)) / (2 * h)
             scale = float(np.abs(fd).max())
-            assert np.abs(out[:, c] - fd).max() <= 1e-6 * scale + 1e-300, name
+            # the central difference's own rounding, eps |zdot| / h, bounds what it can tell
+            # (a column that vanishes at z0 by symmetry, e.g. T2_015, is pure rounding there)
+            rounding = 1e-15 * float(np.abs(backends.evaluate("rhs", z0, p.vector)).max()) / h
+            assert np.abs(out[:, c] - fd).max() <= 1e-6 * scale + 10 * rounding, name
 
 
 def test_rhs_sensitivity_is_variational_plus_jacobian_times_s():
