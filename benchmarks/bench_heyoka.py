@@ -52,6 +52,8 @@ def _symbol_map(hy, spec, scale: np.ndarray | None, params: np.ndarray | None):
     for k, (sym, v) in enumerate(zip(z_syms, vars_, strict=True)):
         sd[sym] = v if scale is None else float(scale[k]) * v
     for sym, k in zip(spec.params, spec.param_index, strict=True):
+        if k >= spec.nparams:  # the tide block appended to p (read by rhs_tidal only)
+            continue
         sd[sym] = hy.par[k] if params is None else hy.expression(float(params[k]))
     # integer powers >= 3 of state variables as products (see the module docstring)
     state = set(z_syms)

@@ -76,9 +76,11 @@ def run(setup: bc.Setup, n_states: int, hy: Any, quick: bool = False,
 
     # ---- sympy.lambdify(cse=True) of the same expressions
     t_load, spec = bc.wall(lambda: load_spec(bc.SPEC_PATH))
-    pvals = [float(p[k]) for k in spec.param_index]
+    # rhs reads the order's nparams entries (the tide block after them is rhs_tidal's alone)
+    pk = [(s, k) for s, k in zip(spec.params, spec.param_index, strict=True) if k < spec.nparams]
+    pvals = [float(p[k]) for _, k in pk]
     zsyms = list(spec.state)[: Z.shape[1]]  # rhs reads z only (the spec's state also has R1)
-    t_lam, f = bc.wall(lambda: sympy.lambdify([zsyms, list(spec.params)],
+    t_lam, f = bc.wall(lambda: sympy.lambdify([zsyms, [s for s, _ in pk]],
                                               spec.inline("rhs"),
                                               modules="numpy", cse=True))
     ZT = np.ascontiguousarray(Z.T)
