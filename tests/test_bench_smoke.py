@@ -26,6 +26,9 @@ def run_all():
         sys.path.remove(str(BENCH))
 
 
+# the quick run integrates and times every section (~1-2 min): it runs in CI (--slow), the
+# local suite keeps the helper tests below
+@pytest.mark.slow
 def test_quick_run_writes_results(run_all, tmp_path):
     out = tmp_path / "results.md"
     raw = tmp_path / "results.json"
