@@ -36,6 +36,7 @@ from typing import Any
 
 from ... import contract
 from ..core.errors import F2BPInputError
+from .argtypes import integer_at_least, positive_float
 from .ensemble.command import add_ensemble_parser
 from .equilibria_cmd import add_equilibria_parser
 from .signals import StopSignals
@@ -126,38 +127,8 @@ class ProgressBar:
 # argument parsing
 # ----------------------------------------------------------------------------------------------
 
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return v
-
-
 def _atol(text: str):
-    return "scaled" if text == "scaled" else _positive_float(text)
-
-
-def _order(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 2:
-        raise argparse.ArgumentTypeError(f"must be >= 2, got {text!r}")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 2:
-        raise argparse.ArgumentTypeError(f"must be >= 2, got {text!r}")
-    return v
+    return "scaled" if text == "scaled" else positive_float(text)
 
 
 _DURATION_RE = re.compile(r"^\s*([-+0-9.eE]+)\s*([A-Za-z_]*)\s*$")
@@ -195,7 +166,7 @@ def _scenario_options(parser: argparse.ArgumentParser) -> None:
         help="a scenario file (.toml) or the name of a shipped scenario (see `f2bp scenarios`)")
     g = parser.add_argument_group(
         "scenario overrides", "replace the scenario's values (validated like the file's)")
-    g.add_argument("--order", type=_order, metavar="N",
+    g.add_argument("--order", type=integer_at_least(2), metavar="N",
                    help="order N >= 2 of the mutual-potential expansion (default: the "
                         "scenario's `order`, usually 2)")
     g.add_argument("--method", choices=contract.METHODS,
@@ -203,12 +174,12 @@ def _scenario_options(parser: argparse.ArgumentParser) -> None:
                         "Gragg-Bulirsch-Stoer extrapolation, for very tight tolerances), rk4 "
                         "(fixed step, needs --h), splitting (symplectic Lie-group splitting, "
                         "fixed step, needs --h)")
-    g.add_argument("--rtol", type=_positive_float, metavar="X",
+    g.add_argument("--rtol", type=positive_float, metavar="X",
                    help="relative tolerance of dop853 / gbs (dimensionless, > 0)")
     g.add_argument("--atol", type=_atol, metavar="X",
                    help="absolute tolerance of dop853 (in the state's units, > 0), or 'scaled': "
                         "rtol times each state block's size at t0 (R, Pi1, Pi2, Gamma, P)")
-    g.add_argument("--h", type=_positive_float, metavar="STEP",
+    g.add_argument("--h", type=positive_float, metavar="STEP",
                    help="fixed step of rk4 / splitting, in the scenario's time unit (s for SI)")
     g.add_argument("--backend", choices=contract.BACKENDS,
                    help="right-hand side backend: c (compiled on first use) or numpy")
@@ -216,7 +187,7 @@ def _scenario_options(parser: argparse.ArgumentParser) -> None:
                    help="integration time, e.g. '10 orbits', '3 days', '7200 s'; UNIT: s, min, "
                         "hours, days, orbits (the initial orbital period) or time_units; "
                         "without UNIT, the scenario's time.unit")
-    g.add_argument("--outputs", type=_count, metavar="N",
+    g.add_argument("--outputs", type=integer_at_least(2), metavar="N",
                    help="number of output times, t0 and the end included (replaces the "
                         "scenario's output spacing)")
     g.add_argument("--min-separation", type=_min_sep, metavar="DIST",

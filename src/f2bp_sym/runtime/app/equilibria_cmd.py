@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..analysis.kinds import KINDS
 from ..core.errors import F2BPInputError
+from .argtypes import integer_at_least, positive_float
 
 if TYPE_CHECKING:  # pragma: no cover - imported when the command runs
     from ..analysis.family import Family
@@ -41,26 +42,6 @@ Units: the scenario's (SI for the shipped ones); periods are printed in hours.
 example: f2bp equilibria didymos --plot out/eq"""
 
 
-def _positive(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return x
-
-
-def _count(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 2, got {text!r}") from None
-    if k < 2:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 2, got {text!r}")
-    return k
-
-
 def add_equilibria_parser(sub: Any, fmt: type = argparse.RawDescriptionHelpFormatter) -> None:
     """Add the ``equilibria`` sub-command to the sub-parsers ``sub`` of the ``f2bp`` parser."""
     p = sub.add_parser(
@@ -76,13 +57,13 @@ def add_equilibria_parser(sub: Any, fmt: type = argparse.RawDescriptionHelpForma
                    help="which equilibrium: both long axes on the line of centres "
                         "(doubly_synchronous = aligned) or the secondary's across it "
                         "(perpendicular)")
-    p.add_argument("--order", type=_count, metavar="N",
+    p.add_argument("--order", type=integer_at_least(2), metavar="N",
                    help="order N >= 2 of the mutual potential (default: the scenario's)")
-    p.add_argument("--from", dest="d_from", type=_positive, metavar="D",
+    p.add_argument("--from", dest="d_from", type=positive_float, metavar="D",
                    help="first separation (scenario length unit)")
-    p.add_argument("--to", dest="d_to", type=_positive, metavar="D",
+    p.add_argument("--to", dest="d_to", type=positive_float, metavar="D",
                    help="last separation (scenario length unit)")
-    p.add_argument("--count", type=_count, default=15, metavar="N",
+    p.add_argument("--count", type=integer_at_least(2), default=15, metavar="N",
                    help="number of separations (default 15)")
     p.add_argument("--plot", metavar="DIR",
                    help="write frequencies.png and eigenvalues.png against separation into DIR "

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ...core.errors import F2BPInputError
+from ..argtypes import integer_at_least
 from ..signals import StopSignals
 
 if TYPE_CHECKING:  # pragma: no cover - imported when the command runs
@@ -32,16 +33,6 @@ exit codes: 0 done (also when samples failed: see their status), 1 failure, 2 ba
 example: f2bp ensemble dart-ensemble -o out/dart.zarr --samples 64 --workers 2"""
 
 
-def _count(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return k
-
-
 def add_ensemble_parser(sub: Any, fmt: type) -> None:
     """Register ``f2bp ensemble`` on the subparsers ``sub``."""
     p = sub.add_parser(
@@ -53,12 +44,12 @@ def add_ensemble_parser(sub: Any, fmt: type) -> None:
     p.add_argument("scenario", help="scenario file (.toml) or shipped name (dart-ensemble)")
     p.add_argument("-o", "--output", required=True, metavar="RESULTS.zarr",
                    help="the Zarr store to write (replaced unless --resume)")
-    p.add_argument("--samples", type=_count, metavar="N",
+    p.add_argument("--samples", type=integer_at_least(1), metavar="N",
                    help="run the first N samples instead of the table's count")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="address of a running Dask scheduler (tcp://host:8786); default: a "
                         "local cluster started and stopped by the command")
-    p.add_argument("--workers", type=_count, metavar="N",
+    p.add_argument("--workers", type=integer_at_least(1), metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--resume", action="store_true",
                    help="complete an interrupted store (the same scenario and --samples)")
