@@ -154,6 +154,22 @@ def test_bad_option_values(capsys, small):
     assert code == 2 and "integrator.h" in err  # rk4 needs a step
 
 
+@pytest.mark.parametrize("args, words", [
+    (("simulate", "SMALL", "-o", "x.npz", "--order", "1"), ["--order", "must be >= 2", "'1'"]),
+    (("simulate", "SMALL", "-o", "x.npz", "--outputs", "two"), ["--outputs", "not an integer"]),
+    (("simulate", "SMALL", "-o", "x.npz", "--h", "inf"), ["--h", "positive number", "'inf'"]),
+    (("equilibria", "SMALL", "--count", "1"), ["--count", "must be >= 2"]),
+    (("equilibria", "SMALL", "--from", "nan"), ["--from", "positive number", "'nan'"]),
+    (("ensemble", "SMALL", "-o", "x.zarr", "--samples", "0"), ["--samples", "must be >= 1"]),
+    (("ensemble", "SMALL", "-o", "x.zarr", "--workers", "1.5"), ["--workers", "not an integer"]),
+])
+def test_bad_numeric_option_names_option_and_value(capsys, small, args, words):
+    code, out, err = run_cli(*[small if a == "SMALL" else a for a in args], capsys=capsys)
+    assert code == 2 and "Traceback" not in err
+    for w in words:
+        assert w in err, (w, err)
+
+
 def test_plot_rejects_non_run_file(capsys, tmp_path):
     p = tmp_path / "junk.npz"
     p.write_bytes(b"not a zip file")
