@@ -40,6 +40,7 @@ from .argtypes import integer_at_least, positive_float
 from .ensemble.command import add_ensemble_parser
 from .equilibria_cmd import add_equilibria_parser
 from .signals import StopSignals
+from .variational import sensitivity_names, variational_kwargs, variational_report
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_FALLBACK, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -247,6 +248,21 @@ example: f2bp simulate didymos -o out/didymos/run.npz --plot out/didymos""")
                         "writable before the run)")
     p.add_argument("--no-reconstruct", action="store_true",
                    help="do not integrate body 1's inertial attitude R1 (no inertial positions)")
+    g = p.add_argument_group(
+        "variational equations",
+        "integrate the state-transition matrix Phi(t) = dz(t)/dz0 (and parameter "
+        "sensitivities S(t) = dz(t)/dq) with the state in the C loop; saved in the run file "
+        "as stm (n, 21, 21), sensitivities (n, 21, k) with sensitivity_names, and the chaos "
+        "indicators fli and ftle (docs/analysis.md). dop853, gbs or rk4; not with [[impact]], "
+        "[tides] or [sun]; R1 is then not integrated")
+    g.add_argument("--stm", action="store_true",
+                   help="integrate Phi; print the fast Lyapunov indicator and the finite-time "
+                        "Lyapunov exponent at the end; --plot adds chaos.png")
+    g.add_argument("--sensitivities", type=sensitivity_names, metavar="NAMES",
+                   help="comma-separated parameters q for S = dz/dq (implies --stm): G, m1, "
+                        "m2, I1, I2 (their six entries), I2[0,1], T1, T2 (inertia integrals "
+                        "of degree 3..N), T2_300; prints d|Gamma|/dq at the end; --plot adds "
+                        "sensitivity.png")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress bar and no summary (errors are still printed)")
     p.set_defaults(func=cmd_simulate)
@@ -416,12 +432,15 @@ def _clean_stale(folder: Path) -> None:
               f"unmodified for {STALE_AGE / 60:.0f} min): {names}")
 
 
-def _check_space(out: Path, n_outputs: int, reconstruct: bool) -> None:
-    """A notice when the output's file system has less room than the run file may need."""
+def _check_space(out: Path, n_outputs: int, reconstruct: bool,
+                 sensitivities: int | None = None) -> None:
+    """A notice when the output's file system has less room than the run file may need
+    (``sensitivities``: None without the variational equations, else the number of
+    sensitivity columns)."""
     from .output import estimated_run_bytes, fallback_paths, free_bytes  # noqa: PLC0415
 
     free = free_bytes(out.parent)
-    need = estimated_run_bytes(n_outputs, reconstruct)
+    need = estimated_run_bytes(n_outputs, reconstruct, sensitivities)
     if free is not None and free < need:
         where = fallback_paths(out, errno.ENOSPC)[-1].parent  # the temporary folder
         _note(f"warning: {out.parent} has {_size(free)} free and the run file may need up to "
@@ -468,7 +487,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         _err(f"the simulation core is not available ({exc})")
         return EXIT_FAIL
     z0, params, t_eval, kwargs = scen.build()
-    _check_space(out, len(t_eval), bool(kwargs.get("reconstruct")))
+    kwargs, notices = variational_kwargs(scen, kwargs, bool(getattr(args, "stm", False)),
+                                         getattr(args, "sensitivities", None))
+    for text in notices:
+        _note(text)
+    _check_space(out, len(t_eval), bool(kwargs.get("reconstruct")),
+                 len(kwargs.get("sensitivities", ())) if kwargs.get("variational") else None)
     bar = None if args.quiet else ProgressBar(t_eval[0], t_eval[-1])
     if not args.quiet:
         _note(f"simulating {scen.name}: {len(t_eval)} outputs to t = {t_eval[-1]:.6g} "
@@ -551,6 +575,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             _say("with the Sun, H and C are not conserved (the tide's work and torque); "
                  "H + V_ext changed by {:.3e} (relative; the Sun moves, docs/solar.md)".format(
                      diag["energy_solar_rel_change"]))
+        for line in variational_report(sol, tu, scen.units["length"]):
+            _say(line)
         _say(f"saved {out}")
         if applied:
             from .impacts import impact_report  # noqa: PLC0415

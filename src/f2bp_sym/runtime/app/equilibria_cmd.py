@@ -9,7 +9,6 @@ linearisation, energy-Casimir test, named modes).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import tempfile

@@ -191,11 +191,16 @@ def free_bytes(folder: str | Path) -> int | None:
     return int(st.f_bavail) * int(st.f_frsize)
 
 
-def estimated_run_bytes(n_outputs: int, reconstruct: bool) -> int:
+def estimated_run_bytes(n_outputs: int, reconstruct: bool,
+                        sensitivities: int | None = None) -> int:
     """An upper bound of a run file's size before compression: per output ``t``, ``z``, six
     scalar series (energy, Casimir, their relative errors, orthogonality, separation) and the
-    two spin vectors; with R1 its 9 entries and the two inertial positions; plus 64 kB."""
+    two spin vectors; with R1 its 9 entries and the two inertial positions; with the
+    variational equations (``sensitivities`` not None: the number of sensitivity columns) the
+    21 x 21 STM, the 21 x k sensitivities and the two chaos indicators; plus 64 kB."""
     per_row = 1 + contract.NSTATE + 6 + 2 * 3 + ((9 + 2 * 3) if reconstruct else 0)
+    if sensitivities is not None:
+        per_row += contract.NSTATE * (contract.NSTATE + int(sensitivities)) + 2
     return 8 * per_row * int(n_outputs) + 65536
 
 
@@ -291,6 +296,11 @@ def run_record(sol: Solution, scenario: Scenario | None = None, params: Any = No
         if sol.R1 is not None:
             r1, r2 = sol.inertial_positions
             rec.update(R1=sol.R1, r1_inertial=r1, r2_inertial=r2)
+    if sol.stm is not None and len(sol.t):
+        rec.update(stm=sol.stm, stm_t0=float(sol.stm_t0), fli=sol.fli, ftle=sol.ftle)
+    if sol.sensitivities is not None and len(sol.t):
+        rec.update(sensitivities=sol.sensitivities,
+                   sensitivity_names=np.array([str(s) for s in sol.sensitivity_names]))
     if sol.events:
         ev = sol.events
         rec.update(event_t=np.array([float(e.t) for e in ev]),

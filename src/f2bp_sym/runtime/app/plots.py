@@ -213,6 +213,38 @@ def plot_run(run: Solution | str | Path | dict[str, Any], outdir: str | Path, dp
     ax.set_title(f"{name}: conservation of energy, Casimir and orthogonality{suffix}")
     ax.grid(True, which="both", alpha=0.3)
     save(fig, "conservation.png")
+
+    # variational equations (f2bp simulate --stm / --sensitivities) -------------------------
+    if "fli" in data and "ftle" in data:
+        fig, axes = _figure(2, 1, size=(8.0, 6.5))
+        axes[0][0].plot(tt, np.asarray(data["fli"], float), lw=0.9)
+        axes[0][0].set_ylabel("fast Lyapunov indicator")
+        axes[0][0].set_title("max over t' <= t of ln sigma_max(D^-1 Phi(t') D)")
+        axes[1][0].plot(tt, np.asarray(data["ftle"], float), lw=0.9)
+        axes[1][0].set_ylabel(f"finite-time Lyapunov exponent [1/{tname}]")
+        axes[1][0].set_xlabel(tlabel)
+        for ax in (axes[0][0], axes[1][0]):
+            ax.grid(True, alpha=0.3)
+        fig.suptitle(f"{name}: chaos indicators from the state-transition matrix{suffix}")
+        save(fig, "chaos.png")
+    if "sensitivities" in data and "sensitivity_names" in data:
+        S = np.asarray(data["sensitivities"], float)
+        names = [str(x) for x in np.asarray(data["sensitivity_names"]).reshape(-1)]
+        vec = np.asarray(data["params_vector"], float)
+        index = contract.sensitivity_parameters(int(data["order"]))
+        g = z[:, contract.GAMMA]
+        r = np.linalg.norm(g, axis=1)
+        dr = np.einsum("ni,nik->nk", g / r[:, None], S[:, contract.GAMMA, :])
+        fig, axes = _figure()
+        ax = axes[0][0]
+        for k, nm in enumerate(names):
+            ax.plot(tt, vec[index[nm]] * dr[:, k] / r, lw=0.9, label=nm)
+        ax.set_xlabel(tlabel)
+        ax.set_ylabel("(q / |Gamma|) d|Gamma|/dq")
+        ax.set_title(f"{name}: relative sensitivity of the separation{suffix}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8)
+        save(fig, "sensitivity.png")
     return paths
 
 
