@@ -553,3 +553,13 @@ def test_converged_potential_polyhedron_and_ellipsoid(tmp_path):
     far = converged_potential(b1, b2, 40 * gam, R, n_start=2, n_max=4, rtol=1e-12)
     V2 = maccullagh_potential(1.0, T1.mass, T2.mass, T1.I, T2.I, 40 * gam, R)
     assert far.V == pytest.approx(V2, rel=1e-7)
+
+
+@pytest.mark.parametrize("fn, name", [
+    (lambda **kw: inertia_integrals(order=2, **kw), "inertia_integrals"),
+    (body_cloud, "body_cloud")])
+def test_mass_source_must_be_exactly_one(fn, name):
+    with pytest.raises(F2BPInputError, match=rf"{name}: give exactly one source .*got none"):
+        fn(mass=1.0)
+    with pytest.raises(F2BPInputError, match=rf"{name}: .*\['points', 'ellipsoid'\]"):
+        fn(points=np.zeros((1, 3)), masses=np.ones(1), ellipsoid=(1.0, 1.0, 1.0))

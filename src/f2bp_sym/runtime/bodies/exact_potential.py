@@ -211,28 +211,17 @@ def body_cloud(
     * ``vertices`` + ``facets`` or ``obj`` + ``mass``/``density``:
       :func:`~.quadrature.polyhedron_quadrature` (n^3 points per facet, exact to degree 2n - 1).
     """
-    given = [
-        nm
-        for nm, val in (
-            ("points", points),
-            ("ellipsoid", ellipsoid),
-            ("obj", obj),
-            ("vertices/facets", vertices if vertices is not None else facets),
-        )
-        if val is not None
-    ]
-    if len(given) != 1:
-        raise F2BPInputError(f"body_cloud: give exactly one source, got {given or 'none'}")
-    if given[0] == "points":
+    src = _shapes.mass_source("body_cloud", points, ellipsoid, obj, vertices, facets)
+    if src == "points":
         x, w = _shapes.check_points(points, masses, mass)
         com = (w @ x) / w.sum()
         size = float(np.max(np.ptp(x, axis=0))) if x.shape[0] > 1 else 1.0
         _shapes.report_com_shift(com, size if size > 0 else 1.0, "points")
         return x - com, w
-    if given[0] == "ellipsoid":
+    if src == "ellipsoid":
         a, b, c = _shapes.check_axes(ellipsoid)
         return _quadrature.ellipsoid_quadrature(a, b, c, n=n, mass=mass, density=density)
-    if given[0] == "obj":
+    if src == "obj":
         v, f = _mesh.read_obj(obj)
         name = os.fspath(obj)
     else:

@@ -38,6 +38,7 @@ import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -484,6 +485,20 @@ def polyhedron_integrals(
 # --------------------------------------------------------------------------------------------
 
 
+def mass_source(caller: str, points: Any, ellipsoid: Any, obj: Any, vertices: Any,
+                facets: Any) -> str:
+    """Which one of the mass-distribution arguments of ``caller`` is given: ``"points"``,
+    ``"ellipsoid"``, ``"obj"`` or ``"vertices/facets"``; an error naming ``caller`` and what
+    was given unless exactly one is."""
+    given = [nm for nm, val in (("points", points), ("ellipsoid", ellipsoid), ("obj", obj),
+                                ("vertices/facets", vertices if vertices is not None else facets))
+             if val is not None]
+    if len(given) != 1:
+        raise F2BPInputError(f"{caller}: give exactly one source (points, ellipsoid, obj or "
+                             f"vertices+facets); got {given or 'none'}")
+    return given[0]
+
+
 def inertia_integrals(
     *,
     points=None,
@@ -505,22 +520,7 @@ def inertia_integrals(
 
     About the centre of mass (a shifted input is reported with a warning), axes as given.
     """
-    given = [
-        nm
-        for nm, val in (
-            ("points", points),
-            ("ellipsoid", ellipsoid),
-            ("obj", obj),
-            ("vertices/facets", vertices if vertices is not None else facets),
-        )
-        if val is not None
-    ]
-    if len(given) != 1:
-        raise F2BPInputError(
-            "inertia_integrals: give exactly one source (points, ellipsoid, obj or "
-            f"vertices+facets); got {given or 'none'}"
-        )
-    src = given[0]
+    src = mass_source("inertia_integrals", points, ellipsoid, obj, vertices, facets)
     if src != "points" and masses is not None:
         raise F2BPInputError("inertia_integrals: masses= only goes with points=")
     if src == "points":
