@@ -281,6 +281,9 @@ class StandinC(B.CBackend):
         self.potential_ptr = cabi.function_pointer(lib, "f2bp_o99_potential")
         self.rhs_attitude_ptr = cabi.function_pointer(lib, "f2bp_o99_rhs_attitude")
 
+    def system_ptr(self, name):  # the stand-in's symbols have the prefix f2bp_o99_
+        return cabi.function_pointer(self.lib, f"f2bp_o99_{name}")
+
     def evaluate(self, name, z, p):
         return getattr(self.funcs, name)(z, p)
 

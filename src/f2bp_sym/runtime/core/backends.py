@@ -179,19 +179,20 @@ class NumpyBackend:
         return _shaped(spec, out, arr.ndim == 2)
 
     # plain callables for the NumPy steppers
+    def system_fn(self, name: str, p: np.ndarray):
+        """``y -> ydot``: the generated right-hand side ``name`` (a system of
+        :data:`f2bp_sym.contract.FUNCTIONS`: ``rhs``, ``rhs_attitude``, ``rhs_tidal`` at
+        ``p = [p, tide]``, ``rhs_solar``, ...) at the parameters ``p``."""
+        fn = getattr(self.module, name)
+        return lambda y: np.asarray(fn(y, p), dtype=np.float64)
+
     def rhs_fn(self, p: np.ndarray):
-        rhs = self.module.rhs
-        return lambda y: np.asarray(rhs(y, p), dtype=np.float64)
+        """``z -> zdot``: the generated ``rhs``."""
+        return self.system_fn("rhs", p)
 
     def rhs_attitude_fn(self, p: np.ndarray):
         """``y -> [zdot, R1 hat(Omega1)]``: the generated ``rhs_attitude``."""
-        rhs_attitude = self.module.rhs_attitude
-        return lambda y: np.asarray(rhs_attitude(y, p), dtype=np.float64)
-
-    def rhs_tidal_fn(self, p: np.ndarray):
-        """``z -> zdot`` with the tides: the generated ``rhs_tidal`` at ``p = [p, tide]``."""
-        rhs_tidal = self.module.rhs_tidal
-        return lambda y: np.asarray(rhs_tidal(y, p), dtype=np.float64)
+        return self.system_fn("rhs_attitude", p)
 
     def potential_fn(self, p: np.ndarray):
         pot = self.module.potential
@@ -236,9 +237,14 @@ class CBackend:
             bfn.restype = None
             bfn.argtypes = [_L, _VP, _VP, _VP]
             self._batch[fname] = bfn
-        self.rhs_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_rhs")
+        self.rhs_ptr = self.system_ptr("rhs")
         self.potential_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_potential")
-        self.rhs_attitude_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_rhs_attitude")
+        self.rhs_attitude_ptr = self.system_ptr("rhs_attitude")
+
+    def system_ptr(self, name: str) -> int:
+        """Address of the generated C right-hand side ``name`` (``f2bp_oN_<name>``, an
+        ``f2bp_rhs_fn`` for the C steppers; ``name`` as in :meth:`NumpyBackend.system_fn`)."""
+        return cabi.function_pointer(self.lib, f"f2bp_o{self.order}_{name}")
 
     #: (parameter array, ctypes pointer to its data) of the last read-only p (a Params vector)
     _p_last: tuple[np.ndarray, ctypes.c_void_p] | None = None

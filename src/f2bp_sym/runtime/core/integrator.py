@@ -469,42 +469,39 @@ class Integrator:
             stacklevel=_caller_level(),
         )
 
+    def _system(self, n: int) -> str:
+        """The generated right-hand side this run integrates (a system of
+        :data:`f2bp_sym.contract.FUNCTIONS`) for a state of ``n`` entries; the constructor
+        has refused the combinations that have none (tides with the Sun, the attitude or the
+        variational equations; the Sun with the variational equations)."""
+        if self._variational:
+            return "rhs_sensitivity" if self._sens_names else "rhs_variational"
+        if self._sun is not None:
+            return "rhs_solar"
+        if self._tides is not None:
+            return "rhs_tidal"
+        return "rhs_attitude" if n == _NY else "rhs"
+
     def _make_stepper(self, method: str, y0: np.ndarray, t0: float, *, rtol, atol, h, r1,
                       splitting_order: int, precision: str, sequence: str):
         be, p = self._backend, self._pstep
         evs = self._events
+        system = self._system(y0.size)
         if be.name != "c":
             from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
 
-            f = be.rhs_attitude_fn(p) if y0.size == _NY else be.rhs_fn(p)
-            if self._tides is not None:
-                f = be.rhs_tidal_fn(p)
-            if self._sun is not None:
-                solar = be.module.rhs_solar
-                f = lambda y: np.asarray(solar(y, p), dtype=np.float64)  # noqa: E731
-            return ScipyDop853(f, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0, events=evs)
+            return ScipyDop853(be.system_fn(system, p), y0, t0, rtol=rtol, atol=atol,
+                               h0=h or 0.0, events=evs)
         from . import steppers  # noqa: PLC0415 - loads ctypes wrappers only when integrating
 
-        fn = be.rhs_attitude_ptr if y0.size == _NY else be.rhs_ptr
-        if self._tides is not None:
-            from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
-
-            fn = function_pointer(be.lib, f"f2bp_o{self._order}_rhs_tidal")
+        fn = be.system_ptr(system)
         mask = None
         if self._variational:
-            from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
-
-            name = "rhs_sensitivity" if self._sens_names else "rhs_variational"
-            fn = function_pointer(be.lib, f"f2bp_o{self._order}_{name}")
             # error control on z only: the steps are those of the plain run
             mask = np.zeros(y0.size, dtype=np.uint8)
             mask[:_NZ] = 1
             if np.ndim(atol) > 0:  # the entries of Phi (and S) are outside the norm: any value
                 atol = np.concatenate([atol, np.ones(y0.size - _NZ)])
-        if self._sun is not None:
-            from .cabi import function_pointer  # noqa: PLC0415 - with the steppers
-
-            fn = function_pointer(be.lib, f"f2bp_o{self._order}_rhs_solar")
         if method == "dop853":
             return steppers.Dop853(be.lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0,
                                    precision=precision, events=evs, error_mask=mask)
