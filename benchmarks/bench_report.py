@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import bench_targets15
 from bench_common import fmt
 
 EPS = 2.220446049250313e-16
@@ -187,6 +188,7 @@ def _targets(R: dict[str, Any]) -> str:
                          ("f2bp is faster" if win else "heyoka is faster")
                          + f" ({r['f2bp_nsteps']} f2bp steps, {r['heyoka_nsteps']} heyoka "
                          "Taylor steps); heyoka's JIT compile time is excluded (section 7)."])
+    rows += bench_targets15.rows(R)
     if not rows:
         return ""
     return "## Targets\n\n" + _table(["target", "measured (this run)", "met", "what limits it"],

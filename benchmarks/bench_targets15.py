@@ -1,0 +1,140 @@
+"""The rows of the targets table for the performance issue (f2bp against heyoka at its best),
+read from the results of one `run_all.py` run: section 8 (equal accuracy, RHS cost per order),
+section 5 (cost per operation against the order), section 2 (cold start) and the ensemble
+section (9) when present.  Each row says what the run measured and, where a target is not met,
+what limits it, from the same numbers."""
+
+from __future__ import annotations
+
+from typing import Any
+
+TARGET_EQUAL = 0.5  # f2bp's fastest wall at <= 1e-11 over heyoka's fastest
+
+
+def _g(x: float | None, d: int = 3) -> str:
+    return "-" if x is None else f"{x:.{d}g}"
+
+
+def _yes(ok: bool | None) -> str:
+    return "n/a" if ok is None else ("**yes**" if ok else "**no**")
+
+
+def equal_accuracy_rows(hb: dict[str, Any]) -> list[list[str]]:
+    """One row per set-up of section 8."""
+    rows = []
+    for res in hb.get("integrate", {}).get("setups", []):
+        f, h, ratio = res.get("f2bp_fastest"), res.get("heyoka_fastest"), res.get("ratio")
+        target = (f"at equal accuracy (final-state error <= 1e-11, 100 orbits) f2bp's fastest "
+                  f"<= {TARGET_EQUAL}x heyoka's fastest warm run, heyoka at its best "
+                  f"(issue 15): {res['label']}")
+        if f is None:
+            rows.append([target, "no f2bp setting reached 1e-11", "**no**", ""])
+            continue
+        fs = f"{f['label']}: {_g(f['wall'])} s, {f['nsteps']} steps (err {_g(f['err'])})"
+        if h is None:
+            hrows = [r for r in res["rows"] if r["method"].startswith("heyoka")]
+            best = min((r["err"] for r in hrows), default=None)
+            rows.append([target, f"{fs}; heyoka reached no setting <= 1e-11 (its smallest "
+                         f"error {_g(best)})", "n/a (heyoka does not reach the accuracy)",
+                         "heyoka's infinity-norm error control over blocks of very different "
+                         "size (SI: |Pi1| ~ 3e13 next to R ~ 1) stops its error short of 1e-11 "
+                         "at the tolerances it accepts"])
+            continue
+        met = ratio is not None and ratio <= TARGET_EQUAL
+        lim = "" if met else (
+            f"f2bp takes {f['nsteps']} steps against heyoka's {h['nsteps']} Taylor steps "
+            f"(order {h.get('order', '?')}): per step f2bp costs "
+            f"{f['wall'] / max(f['nsteps'], 1) * 1e6:.1f} us, heyoka "
+            f"{h['wall'] / max(h['nsteps'], 1) * 1e6:.1f} us")
+        rows.append([target, f"{fs}; {h['label']}: {_g(h['wall'])} s, {h['nsteps']} "
+                     f"steps (err {_g(h['err'])}); f2bp/heyoka = {_g(ratio)} (in turns)",
+                     _yes(met), lim])
+    return rows
+
+
+def _best(ns: dict[str, float], *words: str) -> tuple[str, float] | None:
+    """The cheapest implementation whose label contains every word."""
+    hits = [(k, v) for k, v in ns.items() if all(w in k for w in words)]
+    return min(hits, key=lambda kv: kv[1]) if hits else None
+
+
+def rhs_rows(hb: dict[str, Any]) -> list[list[str]]:
+    """Batched RHS per state against heyoka's cfunc, per order of section 8."""
+    rows = []
+    for row in hb.get("rhs", []):
+        o, ns = row["order"], row["ns_per_state"]
+        f = _best(ns, "f2bp")
+        hp, hc = _best(ns, "heyoka", "par[]"), _best(ns, "heyoka", "constants")
+        target = (f"batched RHS per state <= 0.5x heyoka cfunc (p as par[]) and <= heyoka "
+                  f"cfunc with p as constants (issue 15), order {o}")
+        if f is None or hp is None:
+            rows.append([target, f"f2bp {f[0]} {f[1]:.0f} ns/state; heyoka not measured at "
+                         "this order" if f else "not measured", "n/a", ""])
+            continue
+        r_par = f[1] / hp[1]
+        r_con = f[1] / hc[1] if hc else None
+        met = r_par <= 0.5 and (r_con is None or r_con <= 1.0)
+        rows.append([target, f"{f[0]} {f[1]:.0f} ns vs {hp[0]} {hp[1]:.0f} ns ({r_par:.2f}x)"
+                     + (f" and {hc[0]} {hc[1]:.0f} ns ({r_con:.2f}x)" if hc else ""),
+                     _yes(met), "" if met else "see section 8 and docs/performance.md"])
+    return rows
+
+
+def per_op_row(r5: dict[str, Any]) -> list[list[str]]:
+    """Order 6's cost per operation against order 4's (section 5)."""
+    by = {r["order"]: r for r in r5.get("rows", [])}
+    if 4 not in by or 6 not in by:
+        return []
+    per = {o: by[o]["rhs_ns_per_state"] / by[o]["ops"][f"f2bp_o{o}_rhs"] for o in (4, 6)}
+    q = per[6] / per[4]
+    return [["order-6 RHS cost per operation no worse than order 4's (issue 15)",
+             f"order 6 {per[6]:.3f} ns/op ({by[6]['rhs_ns_per_state']:.0f} ns, "
+             f"{by[6]['ops']['f2bp_o6_rhs']} ops) vs order 4 {per[4]:.3f} ns/op "
+             f"({by[4]['rhs_ns_per_state']:.0f} ns, {by[4]['ops']['f2bp_o4_rhs']} ops): "
+             f"{q:.2f}x", _yes(q <= 1.0 + 0.1),  # 10 %: the run-to-run spread of section 5
+             "" if q <= 1.1 else "section 5; what limits it: docs/performance.md"]]
+
+
+def cold_row(r2: dict[str, Any]) -> list[list[str]]:
+    """The first run after installation (install-time library, no compile) against heyoka's
+    fastest cold start (section 2's cold-start runs)."""
+    cold = r2.get("cold", {})
+    fc = cold.get("f2bp, cached library")
+    hys = {k: v for k, v in cold.items() if k.startswith("heyoka")}
+    if fc is None or not hys:
+        return []
+    k, v = min(hys.items(), key=lambda kv: kv[1]["wall"])
+    ok = fc["wall"] <= v["wall"]
+    return [["first run after a fresh install no slower than heyoka's cold start (issue 15)",
+             f"f2bp {fc['wall']:.3g} s (the library built at install time) vs {k} "
+             f"{v['wall']:.3g} s: {fc['wall'] / v['wall']:.2f}x", _yes(ok),
+             "" if ok else "see the cold-start table of section 2"]]
+
+
+def ensemble_row(r9: dict[str, Any] | None) -> list[list[str]]:
+    """Ensemble throughput per core against heyoka's ensemble / batch mode (section 9)."""
+    if not r9:
+        return []
+    cmp_ = r9.get("heyoka") or {}
+    f, h = cmp_.get("f2bp_per_sample_s"), cmp_.get("heyoka_best_per_sample_s")
+    if f is None or h is None:
+        return []
+    ratio = h / f
+    return [["ensemble throughput per core >= 2x heyoka's ensemble / batch mode at equal "
+             "accuracy (issue 15)", f"f2bp {f * 1e3:.1f} ms per sample vs heyoka "
+             f"{cmp_.get('heyoka_best_label', 'best mode')} {h * 1e3:.1f} ms: {ratio:.2f}x",
+             _yes(ratio >= 2.0), "" if ratio >= 2.0 else "see section 9"]]
+
+
+def rows(R: dict[str, Any]) -> list[list[str]]:
+    """Every issue-15 row that the run's sections allow."""
+    out: list[list[str]] = []
+    hb = R.get("heyoka_best") or {}
+    out += equal_accuracy_rows(hb)
+    out += rhs_rows(hb)
+    if R.get("orders"):
+        out += per_op_row(R["orders"])
+    if R.get("integrate"):
+        out += cold_row(R["integrate"])
+    out += ensemble_row(R.get("ensemble_dask"))
+    return out
