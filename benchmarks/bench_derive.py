@@ -87,64 +87,25 @@ def derive_time(mode: str) -> dict[str, Any]:
 
 
 def generation_per_artifact() -> dict[str, Any]:
-    """Time the code generation steps separately: one CSE per function (shared by the C and
-    NumPy files), then printing and rendering of each file.  Mirrors
-    f2bp_sym.codegen.generate.render_order step by step and checks the bytes."""
+    """Time the code generation of order 2 in this process: parsing the exported spec, then
+    ``render_order`` as a whole (one CSE per function, shared by the C and NumPy files, the
+    template-loop functions, printing and rendering) into a temporary folder, and check the
+    bytes against generated/."""
     from f2bp_sym.codegen import generate as G
-    from f2bp_sym.codegen.environment import render_template
-    from f2bp_sym.codegen.kernels import build_kernel, c_function_context, numpy_function_context
-    from f2bp_sym.codegen.naming import code_names
 
     t: dict[str, float] = {}
     t0 = time.perf_counter()
     spec = G.load_spec(bc.SPEC_PATH)
     t["load_spec (parse expressions_o2.json)"] = time.perf_counter() - t0
-    names = code_names(spec.state, spec.params, spec.param_index)
-    taken = set(names.values()) | {s.name for s in spec.state + spec.params}
-    taken |= {s.name for s, _ in spec.program}
-    kernels = []
-    for fname, (shape, desc) in G.CONTRACT_FUNCTIONS.items():
-        t0 = time.perf_counter()
-        exprs = list(spec.functions[fname])
-        prelude = G.program_closure(spec, exprs)
-        calls = [(c, spec.nin(c), [G.call_symbol(c, k) for k in range(spec.nout(c))])
-                 for c in spec.calls.get(fname, ())]
-        kernels.append(build_kernel(fname, desc, shape, exprs, taken, prelude=prelude,
-                                    nin=spec.nin(fname), calls=calls))
-        t[f"kernel {fname} (CSE over {len(prelude)} program statements + outputs)"] = (
-            time.perf_counter() - t0)
-    order = spec.order
-    prefix = f"f2bp_o{order}"
-    files = G.order_file_names(order)
-    common = {
-        "order": order, "prefix": prefix, "macro": prefix.upper(), "nstate": G.NSTATE,
-        "nstate_attitude": len(spec.state), "contract_header": G.CONTRACT_HEADER,
-        "nparams": spec.nparams, "state_names": [s.name for s in spec.state],
-        "param_names": [f"{s.name}={k}" for k, s in sorted(zip(spec.param_index, spec.params,
-                                                                 strict=True))],
-        "header": files["f2bp.h.jinja"],
-    }
-    state_index = {s: k for k, s in enumerate(spec.state)}
-    param_index = dict(zip(spec.params, spec.param_index, strict=True))
-    t0 = time.perf_counter()
-    c_functions = [c_function_context(k, f"{prefix}_{k.name}", state_index, param_index, names,
-                                      G.DEFAULT_MAX_STATEMENTS, prefix=prefix) for k in kernels]
-    t_cprint = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    np_functions = [numpy_function_context(k, state_index, param_index, names) for k in kernels]
-    t_npprint = time.perf_counter() - t0
     identical = {}
-    for template, ctx, extra, label in (
-        ("f2bp.c.jinja", {"functions": c_functions}, t_cprint, "C printing + render"),
-        ("f2bp.h.jinja", {"functions": c_functions}, 0.0, "render"),
-        ("f2bp_numpy.py.jinja", {"functions": np_functions}, t_npprint,
-         "NumPy printing + render"),
-    ):
+    with tempfile.TemporaryDirectory(prefix="f2bp-bench-gen-") as tmp:
         t0 = time.perf_counter()
-        text = render_template(template, None, **common, **ctx)
-        t[f"{files[template]} ({label})"] = extra + time.perf_counter() - t0
-        identical[files[template]] = (text.encode() ==
-                                      (bc.ROOT / "generated" / files[template]).read_bytes())
+        paths = G.render_order(spec, tmp)
+        t[f"render_order, order {spec.order} (one CSE per function, C and NumPy printing, "
+          f"{len(paths)} files)"] = time.perf_counter() - t0
+        for path in paths:
+            identical[path.name] = (path.read_bytes()
+                                    == (bc.ROOT / "generated" / path.name).read_bytes())
     return {"steps": t, "identical": identical, "total": sum(t.values())}
 
 

@@ -564,8 +564,8 @@ def _derive(r3: dict[str, Any]) -> str:
         txt += f"`make derive`: {d.get('source')}\n"
     gen = r3.get("generation")
     if gen:
-        txt += ("\nGeneration per artifact (this process, steps of `render_order` timed one by "
-                "one; the CSE of each function is shared by the C and NumPy files):\n\n"
+        txt += ("\nCode generation of order 2 timed in this process (`render_order` as a whole; "
+                "the CSE of each function is shared by the C and NumPy files):\n\n"
                 + _table(["step", "s"], [[k, f"{v:.2f}"] for k, v in gen["steps"].items()])
                 + f"\nTotal {gen['total']:.1f} s; rendered files identical to generated/: "
                 + ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in gen["identical"].items())
