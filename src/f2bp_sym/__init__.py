@@ -40,6 +40,7 @@ if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getat
     from .runtime.bodies.shapes import InertiaIntegrals, inertia_integrals
     from .runtime.core.events import Event, EventRecord
     from .runtime.core.impact import kinetic_impact
+    from .runtime.core.batch import BatchSolution, simulate_batch
     from .runtime.core.integrator import Integrator, simulate
     from .runtime.core.orbit import orbit_elements
     from .runtime.core.solution import Solution
@@ -69,6 +70,8 @@ __all__ = [
     "relative_equilibrium",
     "rhs",
     "simulate",
+    "simulate_batch",
+    "BatchSolution",
     "Tides",
     "tidal_rhs",
     "velocities",
@@ -83,6 +86,8 @@ _LAZY = {
     "EventRecord": "f2bp_sym.runtime.core.events",
     "Integrator": "f2bp_sym.runtime.core.integrator",
     "simulate": "f2bp_sym.runtime.core.integrator",
+    "simulate_batch": "f2bp_sym.runtime.core.batch",
+    "BatchSolution": "f2bp_sym.runtime.core.batch",
     "Solution": "f2bp_sym.runtime.core.solution",
     "InertiaIntegrals": "f2bp_sym.runtime.bodies.shapes",
     "inertia_integrals": "f2bp_sym.runtime.bodies.shapes",

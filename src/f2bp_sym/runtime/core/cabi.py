@@ -15,6 +15,7 @@ from ... import contract
 
 __all__ = [
     "BAD_INPUT",
+    "BATCH_METHODS",
     "COLLISION",
     "DOP853_PRECISION",
     "EVENT",
@@ -48,6 +49,9 @@ EVENT_KINDS: dict[str, int] = dict(contract.EVENT_KINDS)
 DOP853_PRECISION: dict[str, int] = {"auto": 0, "plain": 1, "compensated": 2}
 #: step-number sequences of f2bp_gbs_set_sequence (F2BP_GBS_SEQ_HARMONIC, _BULIRSCH, _ROMBERG)
 GBS_SEQUENCES: dict[str, int] = {"harmonic": 0, "bulirsch": 1, "romberg": 2}
+
+#: methods of the batched driver f2bp_batch_* (F2BP_BATCH_DOP853, _GBS, _RK4)
+BATCH_METHODS: dict[str, int] = {"dop853": 0, "gbs": 1, "rk4": 2}
 
 _VP = ctypes.c_void_p
 _L = ctypes.c_long
@@ -138,6 +142,11 @@ def _signatures() -> dict[str, tuple[type | None, list[type]]]:
         "f2bp_splitting_run": (_I, [_VP, _VP, _VP, _VP, _L, _VP, opt_p, st_p]),
         "f2bp_splitting_current": (None, [_VP, _VP, _VP]),
         "f2bp_sym3_eigen": (None, [_VP, _VP, _VP]),
+        "f2bp_batch_work_size": (_L, [_I, _L]),
+        "f2bp_batch_init": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP, _I, _VP]),
+        "f2bp_batch_current": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP]),
+        "f2bp_batch_run": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP, _L, _VP, _L, _VP, _VP, _VP,
+                                _VP, opt_p, _VP, _VP, _VP, _VP]),
     }
 
 

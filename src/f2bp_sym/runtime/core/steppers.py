@@ -44,6 +44,7 @@ __all__ = [
     "StepStats",
     "build_integrator_library",
     "contract_header",
+    "event_array",
     "integrator_sources",
 ]
 
@@ -139,7 +140,7 @@ def _addr(arr: np.ndarray | None) -> int | None:
     return arr.ctypes.data
 
 
-def _event_array(events: Sequence[Any]) -> ctypes.Array | None:
+def event_array(events: Sequence[Any]) -> ctypes.Array | None:
     """The events as a ctypes array of :class:`cabi.Event` (``kind`` a name of
     :data:`cabi.EVENT_KINDS` or its code; any object with the fields of :class:`EventSpec`)."""
     if not events:
@@ -187,7 +188,7 @@ class _Stepper:
         self._opt = cabi.Options()
         self._opt.t_end = math.inf
         events = tuple(events)
-        self._events = _event_array(events)
+        self._events = event_array(events)
         self._terminal = [bool(getattr(ev, "terminal", False)) for ev in events]
         self._hits: list[EventHit] = []
 

@@ -8,7 +8,8 @@
  * and a state dimension n, so the 21-dimensional reduced F2BP state and augmented systems
  * (z plus the 9 entries of R1, n = 30) are integrated by the same code.  The stepping loop
  * runs in C: the caller (Python via ctypes) asks for a chunk of output times per call.
- * One method per source file (f2bp_dop853.c, f2bp_gbs.c, f2bp_rk4.c, f2bp_splitting.c; shared
+ * One method per source file (f2bp_dop853.c, f2bp_gbs.c, f2bp_rk4.c, f2bp_splitting.c; the
+ * batched driver over many states in f2bp_batch.c; shared
  * helpers in f2bp_common.c / f2bp_internal.h, f2bp_sym3_eigen in f2bp_linalg.c).  Each stepper
  * keeps its whole state in a caller-owned work buffer of *_work_size doubles (a typed state
  * struct at its head, the n-vectors after it).
@@ -207,6 +208,38 @@ int f2bp_splitting_run(double *work, f2bp_rhs_fn potential, const double *p,
                        const f2bp_options *opt, f2bp_stats *stats);
 /* current time and state: z (21) followed by R1 (9) */
 void f2bp_splitting_current(const double *work, double *t, double *y30);
+
+/* ---- Batched stepping (f2bp_batch.c): many independent states, one call.
+ * The states i = idx[0..nidx-1] of a batch each own a work buffer works[i * wsize ..] of
+ * wsize >= f2bp_batch_work_size(method, n) doubles (method F2BP_BATCH_DOP853, _GBS or _RK4;
+ * the layout of that method's own work buffer) and their own parameters P[i * p_stride ..]
+ * (p_stride = 0: one row shared by all).  f2bp_batch_init starts state i at (t0[i],
+ * y0[i * n ..]) and applies `setting` (dop853: the precision mode F2BP_DOP853_*; gbs: the
+ * sequence F2BP_GBS_SEQ_*; rk4: ignored), status[i] = the result.  f2bp_batch_current writes
+ * the time and state reached to t[i], y[i * n ..].  f2bp_batch_run advances each selected
+ * state through the shared output times t_eval[done[i] .. nout-1], writing rows to
+ * yout[(i * nout + j) * n ..] for output j, and adds the outputs written to done[i] (so a
+ * state stopped early is resumed by calling again); per state it runs the method with *opt
+ * except hmax = hmax[i], max_steps = step_limit[i] and, when opt->nevents > 0, the events
+ * events[i * nevents ..] with the hit buffer hits[i * max_hits ..], hit_y[i * max_hits * n ..]
+ * (max_hits = opt->max_hits; drained by the caller as for a single run); stats[i] is that
+ * state's f2bp_stats (status in stats[i].status).  A failing state never stops the others.
+ * Each state takes exactly the steps of the same call sequence on a single stepper: the
+ * results are bitwise those of f2bp_*_run.  The functions return F2BP_STATUS_BAD_INPUT for
+ * an unknown method, n < 1 or a work size too small, else F2BP_STATUS_SUCCESS. */
+#define F2BP_BATCH_DOP853 0
+#define F2BP_BATCH_GBS 1
+#define F2BP_BATCH_RK4 2
+long f2bp_batch_work_size(int method, long n);
+int f2bp_batch_init(int method, long n, long nidx, const long *idx, double *works,
+                    long wsize, const double *t0, const double *y0, int setting, int *status);
+int f2bp_batch_current(int method, long n, long nidx, const long *idx, const double *works,
+                       long wsize, double *t, double *y);
+int f2bp_batch_run(int method, long n, long nidx, const long *idx, double *works, long wsize,
+                   f2bp_rhs_fn f, const double *P, long p_stride, const double *t_eval,
+                   long nout, double *yout, long *done, const double *hmax,
+                   const long *step_limit, const f2bp_options *opt, const f2bp_event *events,
+                   f2bp_event_hit *hits, double *hit_y, f2bp_stats *stats);
 
 /* Symmetric 3x3 eigen-decomposition (cyclic Jacobi): A = Q diag(d) Q^T, det Q = +1.
  * A diagonal matrix gives Q = identity exactly. */

@@ -1,0 +1,142 @@
+/*
+ * f2bp_batch.c -- batched stepping: one call advances many independent states (see
+ * f2bp_integrators.h, "Batched stepping").
+ *
+ * One job: loop over the selected states and call the existing steppers (dop853, gbs, rk4)
+ * on each state's own work buffer with its own parameters, events, hit buffer, step limit and
+ * statistics, so a state integrated here takes exactly the steps (and gives exactly the
+ * bytes) of the same state run alone through f2bp_*_run with the same options.  A state that
+ * fails (non-finite values, step limit, step too small) only records its status; the loop
+ * goes on with the others.
+ *
+ * C99, C standard library only; compile without -ffast-math.
+ */
+#include "f2bp_internal.h"
+
+typedef long (*batch_size_fn)(long n);
+typedef int (*batch_init_fn)(double *work, long n, double t0, const double *y0);
+typedef int (*batch_run_fn)(double *work, f2bp_rhs_fn f, const double *p, long n,
+                            const double *t_eval, long nout, double *yout,
+                            const f2bp_options *opt, f2bp_stats *stats);
+typedef void (*batch_current_fn)(const double *work, long n, double *t, double *y);
+
+typedef struct batch_method {
+    batch_size_fn size;
+    batch_init_fn init;
+    batch_run_fn run;
+    batch_current_fn current;
+} batch_method;
+
+static int batch_lookup(int method, batch_method *m)
+{
+    switch (method) {
+    case F2BP_BATCH_DOP853:
+        m->size = f2bp_dop853_work_size;
+        m->init = f2bp_dop853_init;
+        m->run = f2bp_dop853_run;
+        m->current = f2bp_dop853_current;
+        return 1;
+    case F2BP_BATCH_GBS:
+        m->size = f2bp_gbs_work_size;
+        m->init = f2bp_gbs_init;
+        m->run = f2bp_gbs_run;
+        m->current = f2bp_gbs_current;
+        return 1;
+    case F2BP_BATCH_RK4:
+        m->size = f2bp_rk4_work_size;
+        m->init = f2bp_rk4_init;
+        m->run = f2bp_rk4_run;
+        m->current = f2bp_rk4_current;
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+long f2bp_batch_work_size(int method, long n)
+{
+    batch_method m;
+    if (n < 1 || !batch_lookup(method, &m)) {
+        return -1;
+    }
+    return m.size(n);
+}
+
+int f2bp_batch_init(int method, long n, long nidx, const long *idx, double *works,
+                    long wsize, const double *t0, const double *y0, int setting, int *status)
+{
+    batch_method m;
+    long k;
+    if (n < 1 || nidx < 0 || !batch_lookup(method, &m) || wsize < m.size(n)) {
+        return F2BP_STATUS_BAD_INPUT;
+    }
+    for (k = 0; k < nidx; ++k) {
+        const long i = idx[k];
+        double *w = works + i * wsize;
+        int st = m.init(w, n, t0[i], y0 + i * n);
+        if (st == F2BP_STATUS_SUCCESS && method == F2BP_BATCH_DOP853) {
+            st = f2bp_dop853_set_precision(w, setting);
+        } else if (st == F2BP_STATUS_SUCCESS && method == F2BP_BATCH_GBS) {
+            st = f2bp_gbs_set_sequence(w, setting);
+        }
+        status[i] = st;
+    }
+    return F2BP_STATUS_SUCCESS;
+}
+
+int f2bp_batch_current(int method, long n, long nidx, const long *idx, const double *works,
+                       long wsize, double *t, double *y)
+{
+    batch_method m;
+    long k;
+    if (n < 1 || nidx < 0 || !batch_lookup(method, &m) || wsize < m.size(n)) {
+        return F2BP_STATUS_BAD_INPUT;
+    }
+    for (k = 0; k < nidx; ++k) {
+        const long i = idx[k];
+        m.current(works + i * wsize, n, t + i, y + i * n);
+    }
+    return F2BP_STATUS_SUCCESS;
+}
+
+int f2bp_batch_run(int method, long n, long nidx, const long *idx, double *works, long wsize,
+                   f2bp_rhs_fn f, const double *P, long p_stride, const double *t_eval,
+                   long nout, double *yout, long *done, const double *hmax,
+                   const long *step_limit, const f2bp_options *opt, const f2bp_event *events,
+                   f2bp_event_hit *hits, double *hit_y, f2bp_stats *stats)
+{
+    batch_method m;
+    long k;
+    if (n < 1 || nidx < 0 || nout < 0 || p_stride < 0 || !batch_lookup(method, &m)
+        || wsize < m.size(n) || (opt->nevents > 0 && (events == NULL || hits == NULL
+                                                        || hit_y == NULL))) {
+        return F2BP_STATUS_BAD_INPUT;
+    }
+    for (k = 0; k < nidx; ++k) {
+        const long i = idx[k];
+        const long d = done[i];
+        f2bp_options o = *opt;
+        f2bp_stats *s = stats + i;
+        long out0;
+        if (d < 0 || d > nout) {
+            s->status = F2BP_STATUS_BAD_INPUT;
+            continue;
+        }
+        o.hmax = hmax[i];
+        o.max_steps = step_limit[i];
+        if (o.nevents > 0) {
+            o.events = events + i * o.nevents;
+            o.hits = hits + i * o.max_hits;
+            o.hit_y = hit_y + i * o.max_hits * n;
+        } else {
+            o.events = NULL;
+            o.hits = NULL;
+            o.hit_y = NULL;
+        }
+        out0 = s->nout;
+        m.run(works + i * wsize, f, P + i * p_stride, n, t_eval + d, nout - d,
+              yout + (i * nout + d) * n, &o, s);
+        done[i] = d + (s->nout - out0);
+    }
+    return F2BP_STATUS_SUCCESS;
+}
