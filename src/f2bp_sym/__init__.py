@@ -38,9 +38,9 @@ if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getat
     from .runtime.analysis.family import equilibrium_family
     from .runtime.analysis.linearisation import linearise
     from .runtime.bodies.shapes import InertiaIntegrals, inertia_integrals
+    from .runtime.core.batch import BatchSolution, simulate_batch
     from .runtime.core.events import Event, EventRecord
     from .runtime.core.impact import kinetic_impact
-    from .runtime.core.batch import BatchSolution, simulate_batch
     from .runtime.core.integrator import Integrator, simulate
     from .runtime.core.orbit import orbit_elements
     from .runtime.core.solution import Solution
