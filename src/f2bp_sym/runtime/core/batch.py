@@ -202,13 +202,13 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
                       events[0] else None)
     idx = np.arange(M)
     t_now, _ = bs.current()
-    t_end = float(t_eval[-1])
+    t_end = np.full(M, float(t_eval[-1]))
     hmax = np.where(t_end > t_now, t_end - t_now, 0.0) if method != "rk4" else np.zeros(M)
     yout = np.full((M, t_eval.size, dim), np.nan)
     done = np.zeros(M, dtype=np.int64)
     step_limit = bs.stats["nsteps"].astype(np.int64) + limit
-    codes = bs.advance(idx, t_eval, yout, done, t_end=t_end, hmax=np.ascontiguousarray(hmax),
-                       step_limit=step_limit)
+    codes = bs.advance(idx, t_eval, np.full(M, t_eval.size, dtype=np.int64), yout, done,
+                       t_end=t_end, hmax=np.ascontiguousarray(hmax), step_limit=step_limit)
     names = np.array([contract.STATUS_NAMES.get(int(c), str(int(c))) for c in codes],
                      dtype=object)
     below = []

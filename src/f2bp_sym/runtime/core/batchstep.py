@@ -41,7 +41,7 @@ class BatchStepper:
 
     ``lib``: a library with the integrators (``CBackend.lib``); ``fn``: the right-hand side's
     address; ``P``: (M, np) parameter rows or one (np,) row shared by all; ``Y0`` (M, n) and
-    ``t0`` (M,) or a scalar: the initial states; ``rtol``, ``atol`` (scalar or (n,)), ``h0``
+    ``t0`` (M,) or a scalar: the initial states; ``rtol``, ``atol`` (scalar, (n,) or (M, n)), ``h0``
     (dop853/gbs) or ``h`` (rk4); ``setting``: the dop853 precision (``"auto"``, ``"plain"``,
     ``"compensated"``) or the gbs sequence (``"romberg"``, ...); ``events``: None, or M
     sequences of the same length of objects with the fields of :class:`~.steppers.EventSpec`
@@ -79,11 +79,15 @@ class BatchStepper:
         opt = cabi.Options()
         opt.rtol, opt.atol, opt.h, opt.t_end = float(rtol), 0.0, 0.0, np.inf
         self._atol_vec = None
-        if np.ndim(atol) > 0:
-            self._atol_vec = np.ascontiguousarray(atol, dtype=np.float64).reshape(-1)
-            if self._atol_vec.size != self.dim:
-                raise ValueError(f"atol must be a scalar or have length {self.dim}")
-            opt.atol_vec = _addr(self._atol_vec)
+        self._atol_stride = 0
+        if np.ndim(atol) > 0:  # (n,) shared or (M, n): one row per state
+            av = np.ascontiguousarray(atol, dtype=np.float64)
+            if av.shape not in ((self.dim,), (self.size, self.dim)):
+                raise ValueError(f"atol must be a scalar or have shape ({self.dim},) or "
+                                 f"({self.size}, {self.dim}), got {av.shape}")
+            self._atol_stride = self.dim if av.ndim == 2 else 0
+            self._atol_vec = av
+            opt.atol_vec = _addr(av)
         else:
             opt.atol = float(atol)
         opt.h = float(h if method == "rk4" else (h0 or 0.0))
@@ -150,37 +154,44 @@ class BatchStepper:
         return out
 
     # ---- stepping ---------------------------------------------------------------------------
-    def advance(self, idx: Any, t_eval: Any, yout: np.ndarray, done: np.ndarray, *,
-                t_end: float, hmax: np.ndarray, step_limit: np.ndarray) -> np.ndarray:
-        """Advance the states ``idx`` through the sorted times ``t_eval`` (from output
-        ``done[i]`` on, ``done`` updated in place), rows into ``yout`` (M, len(t_eval), n);
-        steps never pass ``t_end``, state i's step is at most ``hmax[i]`` (0 = no limit) and
-        its cumulative steps at most ``step_limit[i]`` (0 = none). Returns the status of each
-        state of ``idx`` (a full hit buffer is drained and the state resumed here)."""
-        t_eval = np.ascontiguousarray(t_eval, dtype=np.float64).reshape(-1)
-        if yout.shape != (self.size, t_eval.size, self.dim) or yout.dtype != np.float64 \
-                or not yout.flags.c_contiguous:
-            raise ValueError(f"yout must be C-contiguous float64 of shape "
-                             f"{(self.size, t_eval.size, self.dim)}, got {yout.shape}")
-        for name, arr, dtype in (("done", done, np.int64), ("hmax", hmax, np.float64),
+    def advance(self, idx: Any, t_eval: np.ndarray, nout: np.ndarray, yout: np.ndarray,
+                done: np.ndarray, *, t_end: np.ndarray, hmax: np.ndarray,
+                step_limit: np.ndarray) -> np.ndarray:
+        """Advance the states ``idx``: state i through its sorted times ``t_eval[i, :nout[i]]``
+        (``t_eval`` (M, k), or (k,) shared by all) from output ``done[i]`` on (``done``
+        updated in place), rows into ``yout[i]`` ((M, rows, n), rows >= nout[i]); its steps
+        never pass ``t_end[i]``, are at most ``hmax[i]`` (0 = no limit), and its cumulative
+        steps at most ``step_limit[i]`` (0 = none). Returns the status of each state of
+        ``idx`` (a full hit buffer is drained and the state resumed here)."""
+        t_eval = np.ascontiguousarray(t_eval, dtype=np.float64)
+        if t_eval.ndim not in (1, 2) or (t_eval.ndim == 2 and t_eval.shape[0] != self.size):
+            raise ValueError(f"t_eval must have shape (k,) or ({self.size}, k), got "
+                             f"{t_eval.shape}")
+        t_stride = t_eval.shape[1] if t_eval.ndim == 2 else 0
+        if yout.ndim != 3 or yout.shape[0] != self.size or yout.shape[2] != self.dim \
+                or yout.dtype != np.float64 or not yout.flags.c_contiguous:
+            raise ValueError(f"yout must be C-contiguous float64 of shape ({self.size}, rows, "
+                             f"{self.dim}), got {yout.dtype} {yout.shape}")
+        for name, arr, dtype in (("nout", nout, np.int64), ("done", done, np.int64),
+                                 ("t_end", t_end, np.float64), ("hmax", hmax, np.float64),
                                  ("step_limit", step_limit, np.int64)):
             if arr.shape != (self.size,) or arr.dtype != dtype or not arr.flags.c_contiguous:
                 raise ValueError(f"{name} must be a C-contiguous {np.dtype(dtype)} array of "
                                  f"shape ({self.size},)")
-        self._opt.t_end = float(t_end)
         todo = np.ascontiguousarray(idx, dtype=np.int64)
+        ev = self._events is not None
         while todo.size:
             st = self._lib.f2bp_batch_run(
                 self._code, self.dim, todo.size, _addr(todo), _addr(self._work), self._wsize,
-                self._fn, _addr(self._P), self._p_stride, _addr(t_eval), t_eval.size,
-                _addr(yout), _addr(done), _addr(hmax), _addr(step_limit),
-                ctypes.byref(self._opt),
-                None if self._events is None else ctypes.addressof(self._events),
-                None if self._events is None else _addr(self._hit_buf),
-                None if self._events is None else _addr(self._hit_y), _addr(self.stats))
+                self._fn, _addr(self._P), self._p_stride, self._atol_stride, _addr(t_eval),
+                t_stride, _addr(nout), _addr(yout), yout.shape[1], _addr(done), _addr(t_end),
+                _addr(hmax), _addr(step_limit), ctypes.byref(self._opt),
+                ctypes.addressof(self._events) if ev else None,
+                _addr(self._hit_buf) if ev else None, _addr(self._hit_y) if ev else None,
+                _addr(self.stats))
             if st != cabi.SUCCESS:
                 raise RuntimeError(f"internal error: f2bp_batch_run returned {st}")
-            if self._events is None:
+            if not ev:
                 break
             todo = self._drain(todo)
         idx = np.asarray(idx, dtype=np.int64)

@@ -145,8 +145,8 @@ def _signatures() -> dict[str, tuple[type | None, list[type]]]:
         "f2bp_batch_work_size": (_L, [_I, _L]),
         "f2bp_batch_init": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP, _I, _VP]),
         "f2bp_batch_current": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP]),
-        "f2bp_batch_run": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP, _L, _VP, _L, _VP, _VP, _VP,
-                                _VP, opt_p, _VP, _VP, _VP, _VP]),
+        "f2bp_batch_run": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP, _L, _L, _VP, _L, _VP, _VP,
+                                _L, _VP, _VP, _VP, _VP, opt_p, _VP, _VP, _VP, _VP]),
     }
 
 

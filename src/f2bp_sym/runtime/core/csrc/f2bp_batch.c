@@ -100,16 +100,17 @@ int f2bp_batch_current(int method, long n, long nidx, const long *idx, const dou
 }
 
 int f2bp_batch_run(int method, long n, long nidx, const long *idx, double *works, long wsize,
-                   f2bp_rhs_fn f, const double *P, long p_stride, const double *t_eval,
-                   long nout, double *yout, long *done, const double *hmax,
+                   f2bp_rhs_fn f, const double *P, long p_stride, long atol_stride,
+                   const double *t_eval, long t_stride, const long *nout, double *yout,
+                   long y_rows, long *done, const double *t_end, const double *hmax,
                    const long *step_limit, const f2bp_options *opt, const f2bp_event *events,
                    f2bp_event_hit *hits, double *hit_y, f2bp_stats *stats)
 {
     batch_method m;
     long k;
-    if (n < 1 || nidx < 0 || nout < 0 || p_stride < 0 || !batch_lookup(method, &m)
-        || wsize < m.size(n) || (opt->nevents > 0 && (events == NULL || hits == NULL
-                                                        || hit_y == NULL))) {
+    if (n < 1 || nidx < 0 || p_stride < 0 || atol_stride < 0 || t_stride < 0 || y_rows < 0
+        || !batch_lookup(method, &m) || wsize < m.size(n)
+        || (opt->nevents > 0 && (events == NULL || hits == NULL || hit_y == NULL))) {
         return F2BP_STATUS_BAD_INPUT;
     }
     for (k = 0; k < nidx; ++k) {
@@ -118,12 +119,16 @@ int f2bp_batch_run(int method, long n, long nidx, const long *idx, double *works
         f2bp_options o = *opt;
         f2bp_stats *s = stats + i;
         long out0;
-        if (d < 0 || d > nout) {
+        if (d < 0 || d > nout[i] || nout[i] > y_rows || (t_stride > 0 && nout[i] > t_stride)) {
             s->status = F2BP_STATUS_BAD_INPUT;
             continue;
         }
+        o.t_end = t_end[i];
         o.hmax = hmax[i];
         o.max_steps = step_limit[i];
+        if (opt->atol_vec != NULL) {
+            o.atol_vec = opt->atol_vec + i * atol_stride;
+        }
         if (o.nevents > 0) {
             o.events = events + i * o.nevents;
             o.hits = hits + i * o.max_hits;
@@ -134,8 +139,8 @@ int f2bp_batch_run(int method, long n, long nidx, const long *idx, double *works
             o.hit_y = NULL;
         }
         out0 = s->nout;
-        m.run(works + i * wsize, f, P + i * p_stride, n, t_eval + d, nout - d,
-              yout + (i * nout + d) * n, &o, s);
+        m.run(works + i * wsize, f, P + i * p_stride, n, t_eval + i * t_stride + d, nout[i] - d,
+              yout + (i * y_rows + d) * n, &o, s);
         done[i] = d + (s->nout - out0);
     }
     return F2BP_STATUS_SUCCESS;

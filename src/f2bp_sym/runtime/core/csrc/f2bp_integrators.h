@@ -217,16 +217,19 @@ void f2bp_splitting_current(const double *work, double *t, double *y30);
  * y0[i * n ..]) and applies `setting` (dop853: the precision mode F2BP_DOP853_*; gbs: the
  * sequence F2BP_GBS_SEQ_*; rk4: ignored), status[i] = the result.  f2bp_batch_current writes
  * the time and state reached to t[i], y[i * n ..].  f2bp_batch_run advances each selected
- * state through the shared output times t_eval[done[i] .. nout-1], writing rows to
- * yout[(i * nout + j) * n ..] for output j, and adds the outputs written to done[i] (so a
- * state stopped early is resumed by calling again); per state it runs the method with *opt
- * except hmax = hmax[i], max_steps = step_limit[i] and, when opt->nevents > 0, the events
- * events[i * nevents ..] with the hit buffer hits[i * max_hits ..], hit_y[i * max_hits * n ..]
- * (max_hits = opt->max_hits; drained by the caller as for a single run); stats[i] is that
- * state's f2bp_stats (status in stats[i].status).  A failing state never stops the others.
- * Each state takes exactly the steps of the same call sequence on a single stepper: the
- * results are bitwise those of f2bp_*_run.  The functions return F2BP_STATUS_BAD_INPUT for
- * an unknown method, n < 1 or a work size too small, else F2BP_STATUS_SUCCESS. */
+ * state i through its sorted output times t_eval[i * t_stride + done[i] .. i * t_stride +
+ * nout[i] - 1] (t_stride = 0: times shared by all), writing the row of output j to
+ * yout[(i * y_rows + j) * n ..], and adds the outputs written to done[i] (so a state stopped
+ * early is resumed by calling again); per state it runs the method with *opt except t_end =
+ * t_end[i], hmax = hmax[i], max_steps = step_limit[i], atol_vec = opt->atol_vec + i *
+ * atol_stride (when opt->atol_vec is set; stride 0 = shared) and, when opt->nevents > 0, the
+ * events events[i * nevents ..] with the hit buffer hits[i * max_hits ..], hit_y[i * max_hits *
+ * n ..] (max_hits = opt->max_hits; drained by the caller as for a single run); stats[i] is
+ * that state's f2bp_stats (status in stats[i].status; BAD_INPUT for inconsistent done / nout).
+ * A failing state never stops the others.  Each state takes exactly the steps of the same
+ * call sequence on a single stepper: the results are bitwise those of f2bp_*_run.  The
+ * functions return F2BP_STATUS_BAD_INPUT for an unknown method, n < 1, a negative stride or
+ * a work size too small, else F2BP_STATUS_SUCCESS. */
 #define F2BP_BATCH_DOP853 0
 #define F2BP_BATCH_GBS 1
 #define F2BP_BATCH_RK4 2
@@ -236,8 +239,9 @@ int f2bp_batch_init(int method, long n, long nidx, const long *idx, double *work
 int f2bp_batch_current(int method, long n, long nidx, const long *idx, const double *works,
                        long wsize, double *t, double *y);
 int f2bp_batch_run(int method, long n, long nidx, const long *idx, double *works, long wsize,
-                   f2bp_rhs_fn f, const double *P, long p_stride, const double *t_eval,
-                   long nout, double *yout, long *done, const double *hmax,
+                   f2bp_rhs_fn f, const double *P, long p_stride, long atol_stride,
+                   const double *t_eval, long t_stride, const long *nout, double *yout,
+                   long y_rows, long *done, const double *t_end, const double *hmax,
                    const long *step_limit, const f2bp_options *opt, const f2bp_event *events,
                    f2bp_event_hit *hits, double *hit_y, f2bp_stats *stats);
 
