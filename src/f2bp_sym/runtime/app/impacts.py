@@ -35,7 +35,7 @@ from ..core.orbit import (
 from ..core.solution import Solution
 from .scenario.impacts import ImpactSpec
 
-__all__ = ["AppliedImpact", "PeriodChange", "period_change", "run_with_impacts"]
+__all__ = ["AppliedImpact", "PeriodChange", "impact_after", "period_change", "run_with_impacts"]
 
 _TRIGGER_PREFIX = "impact-trigger:"
 
@@ -61,13 +61,19 @@ def _trigger_event(spec: ImpactSpec, k: int, z0: np.ndarray) -> Event:
     return Event.half_plane(ev.normal, ev.inplane, direction=1, terminal=True, name=name)
 
 
+def impact_after(spec: ImpactSpec, y: np.ndarray, params: Any) -> np.ndarray:
+    """The state just after the impulse ``spec`` applied to ``y`` (z, or [z, R1]):
+    :func:`~f2bp_sym.runtime.core.impact.kinetic_impact` with the spec's fields."""
+    return kinetic_impact(y, params, dv=spec.dv, momentum=spec.momentum,
+                          beta=spec.beta if spec.momentum is not None else 1.0,
+                          point=spec.point,
+                          ejecta_direction=spec.ejecta_direction if spec.momentum is not None
+                          else None, frame=spec.frame)
+
+
 def _apply(integ: Integrator, spec: ImpactSpec, params: Any, attitude: bool) -> AppliedImpact:
     y = integ.z if not attitude else np.concatenate([integ.z, integ.R1.ravel()])
-    after = kinetic_impact(y, params, dv=spec.dv, momentum=spec.momentum,
-                           beta=spec.beta if spec.momentum is not None else 1.0,
-                           point=spec.point,
-                           ejecta_direction=spec.ejecta_direction if spec.momentum is not None
-                           else None, frame=spec.frame)
+    after = impact_after(spec, y, params)
     integ.z = after[: contract.NSTATE]
     return AppliedImpact(spec=spec, t=float(integ.t), before=y, after=after)
 

@@ -21,16 +21,21 @@ Any failure of one sample is recorded in its status and NaN values, never raised
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 from .... import contract
 from ...core.errors import F2BPInputError
 from ...core.orbit import libration_angle, libration_summary, orbit_elements
-from ..impacts import period_change, run_scenario
+from ...core.solution import Solution
+from ..impacts import AppliedImpact, period_change, run_scenario
+from .batchrun import run_samples as batched_runs
 from .spec import Ensemble
 
 __all__ = ["FLOAT_OUTPUTS", "STATUS_CODES", "STATUS_NAMES", "PENDING", "SampleResult",
-           "run_chunk_arrays", "run_sample"]
+           "run_chunk_arrays", "run_sample", "run_samples", "summarise"]
 
 #: per-sample status codes: the integrator's (``contract.STATUS_CODES``) and the ensemble's own
 STATUS_CODES: dict[str, int] = {**contract.STATUS_CODES, "interrupted": 90, "invalid_input": 100,
@@ -78,6 +83,12 @@ def run_sample(ens: Ensemble, i: int) -> SampleResult:
         return _nan_result(STATUS_CODES["invalid_input"])
     except (ArithmeticError, ValueError, RuntimeError):
         return _nan_result(STATUS_CODES["error"])
+    return summarise(ens, sol, applied, params)
+
+
+def summarise(ens: Ensemble, sol: Solution, applied: Sequence[AppliedImpact],
+              params: Any) -> SampleResult:
+    """The summary quantities of one sample's joined run (module docstring)."""
     out = _nan_result(STATUS_CODES.get(sol.status, STATUS_CODES["error"]))
     out["nsteps"] = int(sol.nsteps)
     out["t_reached"] = float(sol.t_reached)
@@ -92,7 +103,8 @@ def run_sample(ens: Ensemble, i: int) -> SampleResult:
             el = orbit_elements(y, params)
             out["final_a"], out["final_e"], out["final_i"] = (float(el.a), float(el.e),
                                                               float(el.i))
-            out["energy_drift"] = float(sol.diagnostics.get("energy_rel_drift", np.nan))
+            drift = sol.energy_rel_error  # Solution.diagnostics' energy_rel_drift alone
+            out["energy_drift"] = float(np.max(np.abs(drift))) if drift.size else np.nan
             keep = sol.t >= (applied[-1].t if applied else sol.t[0])
             if keep.sum() >= 3:
                 lib = libration_summary(sol.t[keep], libration_angle(sol.z[keep]))
@@ -103,10 +115,29 @@ def run_sample(ens: Ensemble, i: int) -> SampleResult:
     return out
 
 
-def run_chunk_arrays(ens: Ensemble, k: int, n_times: int = 0) -> dict[str, np.ndarray]:
-    """Chunk ``k``'s samples run one after the other: ``{variable name: array}`` with the
-    sample axis first (``sample``, ``status``, the varied inputs, :data:`FLOAT_OUTPUTS`,
-    ``nsteps``; ``t`` and ``z`` padded with NaN to ``n_times`` when trajectories are kept)."""
+def run_samples(ens: Ensemble, indices: Sequence[int], batch: bool = True
+                ) -> list[SampleResult]:
+    """:func:`run_sample` of each of ``indices``; with ``batch`` the samples the batched C
+    stepping takes (:func:`~.batchrun.run_samples`) are integrated together, the same
+    bytes, and the others one by one."""
+    runs = batched_runs(ens, indices) if batch else [None] * len(indices)
+    out = []
+    for i, run in zip(indices, runs, strict=True):
+        if run is None:
+            out.append(run_sample(ens, i))
+        elif run.failure is not None:
+            out.append(_nan_result(STATUS_CODES[run.failure]))
+        else:
+            out.append(summarise(ens, run.sol, run.applied, run.params))
+    return out
+
+
+def run_chunk_arrays(ens: Ensemble, k: int, n_times: int = 0, batch: bool = True
+                     ) -> dict[str, np.ndarray]:
+    """Chunk ``k``'s samples (:func:`run_samples`; ``batch=False``: one after the other, the
+    reference): ``{variable name: array}`` with the sample axis first (``sample``, ``status``,
+    the varied inputs, :data:`FLOAT_OUTPUTS`, ``nsteps``; ``t`` and ``z`` padded with NaN to
+    ``n_times`` when trajectories are kept)."""
     idx = ens.chunk_range(k)
     n = len(idx)
     arrays: dict[str, np.ndarray] = {
@@ -122,8 +153,7 @@ def run_chunk_arrays(ens: Ensemble, k: int, n_times: int = 0) -> dict[str, np.nd
     if ens.trajectory_every:
         arrays["t"] = np.full((n, n_times), np.nan)
         arrays["z"] = np.full((n, n_times, contract.NSTATE), np.nan)
-    for j, i in enumerate(idx):
-        res = run_sample(ens, i)
+    for j, res in enumerate(run_samples(ens, list(idx), batch=batch)):
         arrays["status"][j] = res["status"]
         arrays["nsteps"][j] = res["nsteps"]
         for name in FLOAT_OUTPUTS:
