@@ -3,11 +3,11 @@
 One task per chunk of samples (:meth:`Ensemble.chunk_range`): the task rebuilds the ensemble
 from the scenario text, integrates its samples together (one batched C call per integration
 phase of all of them, :mod:`~.batchrun`; the same bytes as one Integrator per sample), writes
-its own chunk of every array and then sets its completion flag (:func:`~.store.write_chunk`). A worker that dies mid-task loses only that
-task, which the scheduler runs again elsewhere (the same samples, the same bytes: the values
-are functions of ``(seed, i)`` and the integration is deterministic). A sample that fails has
-its status recorded by the task (:func:`~.outputs.run_sample`), never an exception, so no task
-is retried for it.
+its own chunk of every array and then sets its completion flag (:func:`~.store.write_chunk`).
+A worker that dies mid-task loses only that task, which the scheduler runs again elsewhere
+(the same samples, the same bytes: the values are functions of ``(seed, i)`` and the
+integration is deterministic). A sample that fails has its status recorded by the task
+(:func:`~.outputs.run_samples`), never an exception, so no task is retried for it.
 
 Without a scheduler address a ``LocalCluster`` of worker processes (one thread each, as many as
 the machine's cores unless ``workers`` is given) starts and stops with the run.
