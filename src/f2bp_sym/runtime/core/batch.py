@@ -110,7 +110,7 @@ def _param_rows(P: Any, M: int) -> tuple[int, np.ndarray, list[Any]]:
                              f"{sorted(set(orders))}")
     order = orders[0] if orders else 2
     if not vecs:
-        return order, np.zeros((0, contract.NPARAMS[order])), []
+        return order, np.zeros((0, contract.nparams(order))), []
     return order, np.ascontiguousarray(np.stack(vecs)), rows
 
 
