@@ -239,3 +239,47 @@ def test_ensemble_chunk_through_the_batch_is_bitwise_the_per_sample_path(method)
     assert ref["t_reached"][0] / 2 < ref["t_reached"][3] < ref["t_reached"][0]
     # a kick against the motion shortens the period
     assert (ref["period_change"][[0, 1, 6, 7]] < 0).all()
+
+
+@pytest.mark.parametrize("method", ["dop853", "gbs"])
+def test_batch_stepper_events_beyond_the_hit_buffer_match_the_single_stepper(method):
+    """~50 apsis crossings per state (the hit buffer holds 16): drained and resumed, the hits
+    and rows are those of the single C stepper with the same event."""
+    from f2bp_sym.runtime.core import backends, steppers
+    from f2bp_sym.runtime.core.batchstep import BatchStepper
+
+    be = backends.get_backend(2, "c")
+    Ps = [params(k) for k in range(3)]
+    Z = np.stack([state(k) for k in range(3)])
+    t = np.linspace(0.0, 600.0, 31)
+    ev = steppers.EventSpec("radial_velocity")
+    cls = steppers.Dop853 if method == "dop853" else steppers.Gbs
+    bs = BatchStepper(be.lib, be.rhs_ptr, np.stack([p.vector for p in Ps]), Z, 0.0,
+                      method=method, rtol=1e-10, atol=1e-10, events=[[ev]] * 3)
+    yout = np.empty((3, t.size, contract.NSTATE))
+    done = np.zeros(3, dtype=np.int64)
+    codes = bs.advance(np.arange(3), t, np.full(3, t.size), yout, done,
+                       t_end=np.full(3, t[-1]), hmax=np.full(3, t[-1]),
+                       step_limit=np.zeros(3, dtype=np.int64))
+    assert codes.tolist() == [contract.STATUS_CODES["success"]] * 3
+    for i in range(3):
+        one = cls(be.lib, be.rhs_ptr, Ps[i].vector, Z[i], 0.0, rtol=1e-10, atol=1e-10,
+                  t_end=t[-1], hmax=t[-1], events=[ev])
+        rows = np.empty((t.size, contract.NSTATE))
+        assert one.advance(t, rows) == contract.STATUS_CODES["success"]
+        np.testing.assert_array_equal(yout[i], rows)
+        a, b = bs.take_events(i), one.take_events()
+        assert len(a) == len(b) > 40
+        assert [(h.t, h.index, h.direction) for h in a] == [(h.t, h.index, h.direction) for h in b]
+        np.testing.assert_array_equal(np.stack([h.y for h in a]), np.stack([h.y for h in b]))
+        assert int(bs.stats["nsteps"][i]) == one.stats.nsteps
+
+
+@pytest.mark.parametrize(("method", "option"), [("gbs", {"sequence": "bulirsch"}),
+                                                 ("dop853", {"precision": "plain"}),
+                                                 ("dop853", {"precision": "compensated"})])
+def test_method_settings_are_those_of_simulate(method, option):
+    Z = np.stack([state(k) for k in range(3)])
+    Ps = [params(k) for k in range(3)]
+    b = simulate_batch(Z, Ps, T_EVAL, method=method, **option, **TOL)
+    assert_same_as_simulate(b, Z, Ps, method, **option, **TOL)

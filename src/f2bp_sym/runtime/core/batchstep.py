@@ -25,6 +25,8 @@ from .steppers import EventHit, event_array
 __all__ = ["BatchStepper"]
 
 _SETTINGS = {"dop853": cabi.DOP853_PRECISION, "gbs": cabi.GBS_SEQUENCES}
+#: the single steppers' defaults (Dop853 precision, Gbs sequence)
+_DEFAULT_SETTING = {"dop853": "auto", "gbs": "romberg"}
 
 
 def _addr(arr: np.ndarray | None) -> int | None:
@@ -93,7 +95,10 @@ class BatchStepper:
         opt.h = float(h if method == "rk4" else (h0 or 0.0))
         self._opt = opt
         table = _SETTINGS.get(method)
-        self._setting = 0 if table is None else table[setting or next(iter(table))]
+        if table is not None and (setting or _DEFAULT_SETTING[method]) not in table:
+            raise ValueError(f"setting must be one of {tuple(table)} for {method}, got "
+                             f"{setting!r}")
+        self._setting = 0 if table is None else table[setting or _DEFAULT_SETTING[method]]
         self._setup_events(events)
         self._hits: list[list[EventHit]] = [[] for _ in range(self.size)]
         self.reset(np.arange(self.size), np.broadcast_to(np.asarray(t0, dtype=np.float64),
