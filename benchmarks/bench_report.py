@@ -607,6 +607,70 @@ def _ensemble(r4: dict[str, Any]) -> str:
               "section 2).\n\n")
 
 
+def ensemble_dask_section(r9: dict[str, Any]) -> str:
+    """Section 9 (benchmarks/bench_ensemble_dask.py): the ensemble on Dask, the peers."""
+    s, sb, sp = r9["serial"], r9["in_process_batched"], r9["in_process_per_sample"]
+    r1, r2 = r9["runs"][1], r9["runs"][2]
+    rows = [["cost per sample in-process, batched C stepping (the tasks' path, no store)",
+             f"{sb['per_sample']:.4f} s"],
+            ["cost per sample in-process, one Integrator per sample (reference path)",
+             f"{sp['per_sample']:.4f} s ({sp['per_sample'] / sb['per_sample']:.2f}x the "
+             f"batched path)"],
+            ["cost per sample of the serial run with its Zarr writes (`run_serial`)",
+             f"{s['per_sample']:.4f} s"]]
+    for w, r in r9["runs"].items():
+        rows.append([f"{w} worker(s): {r9['samples']} samples in {r['tasks']} tasks",
+                     f"{r['wall']:.2f} s, {r['samples_per_s']:.2f} samples/s, "
+                     f"{r['samples_per_s_per_core']:.2f} samples/s per core"])
+    rows.append(["scaling 2 workers / 1 worker (target >= 1.8x)",
+                 f"{r9['scaling_2_vs_1']:.2f}x"])
+    rows.append(["scheduler overhead per task: no-op tasks (2 workers)",
+                 f"{r2['noop_per_task'] * 1e3:.2f} ms"])
+    rows.append(["overhead per task in the runs ((workers x wall - task s) / tasks)",
+                 f"1 worker {r1['gap_per_task'] * 1e3:.1f} ms, 2 workers "
+                 f"{r2['gap_per_task'] * 1e3:.1f} ms"])
+    pj = r9["projection"]
+    rows.append([f"projection: {r9['project_samples']:.0e} samples on {r9['project_cores']} "
+                 f"cores (c = {r9['per_sample_s']:.4f} s/sample, o = "
+                 f"{r9['overhead_per_task_s'] * 1e3:.1f} ms/task, the larger measured "
+                 f"overhead)",
+                 f"chunk >= {pj['chunk']} samples for < 5 % overhead "
+                 f"({100 * pj['overhead_fraction']:.1f} %), {pj['tasks']} tasks, "
+                 f"{pj['wall_s'] / 60:.1f} min, scheduler load "
+                 f"{pj['scheduler_tasks_per_s_needed']:.0f} tasks/s"])
+    text = ("## 9. Ensemble on Dask\n\n"
+            f"The shipped `dart-ensemble` (9 orbits, the DART impact at 3.5 orbits, attitude and "
+            f"sidereal events, dop853 at 1e-12), chunks of {r9['chunk']} samples; local "
+            f"cluster of single-threaded worker processes; load average "
+            f"{r9.get('load_average', '?')}.\n\n"
+            + _table(["measurement", "value"], rows))
+    peers = r9.get("peers")
+    if peers:
+        prow = [[r["name"], f"{r['cores']}", fmt(r["per_sample_core_s"] * 1e3),
+                 fmt(r["max_err"])] for r in peers["rows"]]
+        text += ("\nPeers on the same plain runs (each sample's initial state and parameters, "
+                 f"no impact, no attitude, {peers['samples']} samples to t = "
+                 f"{peers['t_end']:.6g} s): errors are the max block-relative final-state error "
+                 "against f2bp dop853 at 1e-15; heyoka at its best for ensembles (closed-form "
+                 "order-2 system, compact_mode=False, km/h/1e9 kg, per-sample `par[]`, SIMD "
+                 f"width {peers.get('simd', '-')}); cost per core = wall x cores / samples.\n\n"
+                 + _table(["run", "cores", "ms per sample per core", "max error"], prow))
+        if peers.get("heyoka"):
+            bf, bh = peers["f2bp_best"], peers["heyoka_best"]
+            if bh is None:
+                text += (f"\nNo heyoka row reaches f2bp's cheapest row's accuracy "
+                         f"({bf['name']}: {bf['max_err']:.1e}).\n")
+            else:
+                verdict = "f2bp wins" if peers["ratio"] >= 1 else "heyoka wins"
+                text += (f"\nAt equal accuracy: f2bp's cheapest ({bf['name']}, error "
+                         f"{bf['max_err']:.1e}) against heyoka's cheapest at least as accurate "
+                         f"({bh['name']}, {bh['max_err']:.1e}): heyoka / f2bp cost per sample "
+                         f"per core = {peers['ratio']:.2f} (target >= 2; {verdict}).\n")
+        else:
+            text += "\nheyoka is not installed (bench extra): its rows are missing.\n"
+    return text + "\n"
+
+
 def _orders(r5: dict[str, Any]) -> str:
     rows = []
     base = r5["rows"][0]
@@ -724,4 +788,6 @@ def render(R: dict[str, Any]) -> str:
         parts.append(_equilibria(R["equilibria"]))
     if R.get("stm"):
         parts.append(_stm(R["stm"]))
+    if R.get("ensemble_dask"):
+        parts.append(ensemble_dask_section(R["ensemble_dask"]))
     return "".join(parts)

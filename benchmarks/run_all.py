@@ -6,7 +6,9 @@ Sections: 1. RHS cost per state (f2bp C, f2bp NumPy, sympy.lambdify, heyoka cfun
 against a long-double reference, work-precision plot, cold starts); 3. `make derive`, code
 generation, C compile time, operation counts; 4. ensemble throughput; 5. RHS cost, generation
 and compile time against the order of the mutual potential; 6. the relative-equilibrium solve
-and its stability analysis against the order.  heyoka is optional:
+and its stability analysis against the order; 7. the state-transition matrix; 8. heyoka at its
+best at equal accuracy; 9. the ensemble on Dask (throughput per core with 1 and 2 workers,
+scheduler overhead, the cluster projection, heyoka's batch and ensemble modes).  heyoka is optional:
 without it every non-heyoka row still runs.  ``--quick`` is a small smoke run (seconds).
 """
 
@@ -55,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
                          "of the derivation, else run")
     ap.add_argument("--no-native", action="store_true",
                     help="skip the -march=native diagnostic build of the C RHS")
-    ap.add_argument("--sections", default="12345678", help="which sections to run, e.g. 12")
+    ap.add_argument("--sections", default="123456789", help="which sections to run, e.g. 12")
     a = ap.parse_args(argv)
 
     t_start = time.perf_counter()
@@ -150,6 +152,15 @@ def main(argv: list[str] | None = None) -> int:
         return bench_heyoka_best.run(a.quick)
 
     section("8heyoka_best", "8 (heyoka at its best, equal accuracy)", s8)
+
+    def s9():  # issue 14: the ensemble on Dask (needs the ensemble extra)
+        import bench_ensemble_dask
+
+        if a.quick:
+            return bench_ensemble_dask.run(hy, samples=4, chunk=2, peer_samples=4, quick=True)
+        return bench_ensemble_dask.run(hy, samples=64, chunk=8, peer_samples=32)
+
+    section("9ensemble_dask", "9 (ensemble on Dask)", s9)
 
     R["load_end"] = bc.load_average()
     R["total_s"] = time.perf_counter() - t_start
