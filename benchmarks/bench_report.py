@@ -609,6 +609,8 @@ def _ensemble(r4: dict[str, Any]) -> str:
 
 def ensemble_dask_section(r9: dict[str, Any]) -> str:
     """Section 9 (benchmarks/bench_ensemble_dask.py): the ensemble on Dask, the peers."""
+    if "skipped" in r9:
+        return f"## 9. Ensemble on Dask\n\nNot run: {r9['skipped']}.\n\n"
     s, sb, sp = r9["serial"], r9["in_process_batched"], r9["in_process_per_sample"]
     r1, r2 = r9["runs"][1], r9["runs"][2]
     rows = [["cost per sample in-process, batched C stepping (the tasks' path, no store)",

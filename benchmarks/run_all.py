@@ -154,6 +154,10 @@ def main(argv: list[str] | None = None) -> int:
     section("8heyoka_best", "8 (heyoka at its best, equal accuracy)", s8)
 
     def s9():  # issue 14: the ensemble on Dask (needs the ensemble extra)
+        import importlib.util
+
+        if any(importlib.util.find_spec(m) is None for m in ("distributed", "zarr")):
+            return {"skipped": "the ensemble extra (dask[distributed], zarr) is not installed"}
         import bench_ensemble_dask
 
         if a.quick:

@@ -37,7 +37,8 @@ def test_quick_run_writes_results(run_all, tmp_path):
     assert rc == 0
     text = out.read_text()
     for heading in ("## Targets", "## Machine", "## 1. Right-hand side cost per state",
-                    "## 2. Didymos scenario", "## 3. Derivation", "## 4. Ensemble throughput"):
+                    "## 2. Didymos scenario", "## 3. Derivation", "## 4. Ensemble throughput",
+                    "## 9. Ensemble on Dask"):
         assert heading in text
     assert "CPU" in text and "C compiler" in text
     assert "heyoka is not available" in text
