@@ -112,18 +112,38 @@ def cold_row(r2: dict[str, Any]) -> list[list[str]]:
 
 
 def ensemble_row(r9: dict[str, Any] | None) -> list[list[str]]:
-    """Ensemble throughput per core against heyoka's ensemble / batch mode (section 9)."""
+    """Section 9 (the ensemble on Dask): the scaling from 1 to 2 workers (issue 14) and the
+    throughput per core against heyoka's ensemble / batch modes at equal accuracy (issues 14
+    and 15)."""
     if not r9:
         return []
-    cmp_ = r9.get("heyoka") or {}
-    f, h = cmp_.get("f2bp_per_sample_s"), cmp_.get("heyoka_best_per_sample_s")
-    if f is None or h is None:
-        return []
-    ratio = h / f
-    return [["ensemble throughput per core >= 2x heyoka's ensemble / batch mode at equal "
-             "accuracy (issue 15)", f"f2bp {f * 1e3:.1f} ms per sample vs heyoka "
-             f"{cmp_.get('heyoka_best_label', 'best mode')} {h * 1e3:.1f} ms: {ratio:.2f}x",
-             _yes(ratio >= 2.0), "" if ratio >= 2.0 else "see section 9"]]
+    out = []
+    if r9.get("scaling_2_vs_1") is not None:
+        q = r9["scaling_2_vs_1"]
+        out.append(["ensemble throughput with 2 workers >= 1.8x 1 worker (issue 14)",
+                    f"{q:.2f}x (per-task overhead {r9.get('overhead_per_task_s', 0) * 1e3:.0f}"
+                    " ms)", _yes(q >= 1.8), "" if q >= 1.8 else
+                    "2 worker processes on 2 cores share them with the scheduler, the client "
+                    "and the store writes (section 9)"])
+    peers = r9.get("peers") or {}
+    f, h = peers.get("f2bp_best"), peers.get("heyoka_best")
+    if f is not None:
+        if h is None:
+            out.append(["ensemble throughput per core >= 2x heyoka's ensemble / batch mode at "
+                        "equal accuracy (issues 14, 15)", f"f2bp {f['name']}: "
+                        f"{f['per_sample_core_s'] * 1e3:.1f} ms per sample; no heyoka row "
+                        "reached f2bp's error", "n/a", ""])
+        else:
+            ratio = peers["ratio"]
+            out.append(["ensemble throughput per core >= 2x heyoka's ensemble / batch mode at "
+                        "equal accuracy (issues 14, 15)",
+                        f"f2bp {f['name']}: {f['per_sample_core_s'] * 1e3:.1f} ms per sample "
+                        f"(err {f['max_err']:.1e}) vs {h['name']}: "
+                        f"{h['per_sample_core_s'] * 1e3:.1f} ms (err {h['max_err']:.1e}): "
+                        f"{ratio:.2f}x", _yes(ratio >= 2.0), "" if ratio >= 2.0 else
+                        "heyoka's batch mode steps several samples per SIMD lane group in one "
+                        "Taylor step; f2bp steps each sample with scalar code (section 9)"])
+    return out
 
 
 def rows(R: dict[str, Any]) -> list[list[str]]:
