@@ -130,14 +130,14 @@ def ensemble_row(r9: dict[str, Any] | None) -> list[list[str]]:
     if f is not None:
         if h is None:
             out.append(["ensemble throughput per core >= 2x heyoka's ensemble / batch mode at "
-                        "equal accuracy (issues 14, 15)", f"f2bp {f['name']}: "
+                        "equal accuracy (issues 14, 15)", f"{f['name']}: "
                         f"{f['per_sample_core_s'] * 1e3:.1f} ms per sample; no heyoka row "
                         "reached f2bp's error", "n/a", ""])
         else:
             ratio = peers["ratio"]
             out.append(["ensemble throughput per core >= 2x heyoka's ensemble / batch mode at "
                         "equal accuracy (issues 14, 15)",
-                        f"f2bp {f['name']}: {f['per_sample_core_s'] * 1e3:.1f} ms per sample "
+                        f"{f['name']}: {f['per_sample_core_s'] * 1e3:.1f} ms per sample "
                         f"(err {f['max_err']:.1e}) vs {h['name']}: "
                         f"{h['per_sample_core_s'] * 1e3:.1f} ms (err {h['max_err']:.1e}): "
                         f"{ratio:.2f}x", _yes(ratio >= 2.0), "" if ratio >= 2.0 else
