@@ -68,7 +68,7 @@ def rhs_rows(hb: dict[str, Any]) -> list[list[str]]:
         target = (f"batched RHS per state <= 0.5x heyoka cfunc (p as par[]) and <= heyoka "
                   f"cfunc with p as constants (issue 15), order {o}")
         if f is None or hp is None:
-            rows.append([target, f"f2bp {f[0]} {f[1]:.0f} ns/state; heyoka not measured at "
+            rows.append([target, f"{f[0]} {f[1]:.0f} ns/state; heyoka not measured at "
                          "this order" if f else "not measured", "n/a", ""])
             continue
         r_par = f[1] / hp[1]
