@@ -21,21 +21,13 @@ import numpy as np
 from . import cabi
 from .errors import F2BPInputError
 from .steppers import EventHit, event_array
+from .steppers import array_address as _addr
 
 __all__ = ["BatchStepper"]
 
 _SETTINGS = {"dop853": cabi.DOP853_PRECISION, "gbs": cabi.GBS_SEQUENCES}
 #: the single steppers' defaults (Dop853 precision, Gbs sequence)
 _DEFAULT_SETTING = {"dop853": "auto", "gbs": "romberg"}
-
-
-def _addr(arr: np.ndarray | None) -> int | None:
-    """Address of a C-contiguous array (the caller keeps it alive); None for None."""
-    if arr is None:
-        return None
-    if not arr.flags.c_contiguous:
-        raise TypeError("internal error: expected a C-contiguous array")
-    return arr.ctypes.data
 
 
 class BatchStepper:

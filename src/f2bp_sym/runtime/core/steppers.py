@@ -42,6 +42,7 @@ __all__ = [
     "Rk4",
     "Splitting",
     "StepStats",
+    "array_address",
     "build_integrator_library",
     "contract_header",
     "event_array",
@@ -131,13 +132,17 @@ class EventHit:
     y: np.ndarray = field(repr=False)
 
 
-def _addr(arr: np.ndarray | None) -> int | None:
+def array_address(arr: np.ndarray | None) -> int | None:
     """Address of a C-contiguous array (the caller keeps ``arr`` alive); None for None."""
     if arr is None:
         return None
     if not arr.flags.c_contiguous:
         raise TypeError("internal error: expected a C-contiguous array")
     return arr.ctypes.data
+
+
+_addr = array_address  # the short name of this module's many calls
+
 
 
 def event_array(events: Sequence[Any]) -> ctypes.Array | None:
