@@ -47,7 +47,7 @@ EVENT_KINDS: dict[str, int] = dict(contract.EVENT_KINDS)
 #: precision modes of f2bp_dop853_set_precision (F2BP_DOP853_AUTO, _PLAIN, _COMPENSATED)
 DOP853_PRECISION: dict[str, int] = {"auto": 0, "plain": 1, "compensated": 2}
 #: step-number sequences of f2bp_gbs_set_sequence (F2BP_GBS_SEQ_HARMONIC, _BULIRSCH, _ROMBERG)
-GBS_SEQUENCES: dict[str, int] = {"harmonic": 0, "bulirsch": 1, "romberg": 2}
+GBS_SEQUENCES: dict[str, int] = {"harmonic": 0, "bulirsch": 1, "romberg": 2, "odex": 3}
 
 _VP = ctypes.c_void_p
 _L = ctypes.c_long

@@ -69,12 +69,22 @@ static const double GBS_DTOL = 1.0; /* accepted dense-output error estimate */
 static const double GBS_DEPS = 4.0 * DBL_EPSILON;
 
 /* step-number sequences (F2BP_GBS_SEQ_*) and their number of rows */
-static const int GBS_SEQ[3][GBS_KMAX] = {
+static const int GBS_SEQ[4][GBS_KMAX] = {
     {2, 4, 6, 8, 10, 12, 14, 16, 18, 20},     /* harmonic (Deuflhard) */
     {2, 4, 6, 8, 12, 16, 24, 32, 48, 64},     /* Bulirsch */
     {2, 4, 8, 16, 32, 64, 128, 256, 0, 0},    /* Romberg */
+    {2, 6, 10, 14, 18, 22, 26, 30, 34, 38},   /* n_j = 4 j - 2 ([HNW] (9.35), odd n_j / 2) */
 };
-static const int GBS_ROWS[3] = {10, 10, 8};
+static const int GBS_ROWS[4] = {10, 10, 8, 10};
+/* vectors of midpoint data per row: 4 for the parity-class dense output, 2 j for row j of the
+ * odd-midpoint sequence (z_m and the 2 j - 1 derivative approximations) */
+#define GBS_DSTRIDE (2 * GBS_KMAX)
+/* the largest step count of a row, and the dense coefficients: mu + 1 <= 2 KMAX midpoint terms
+ * and 4 Hermite terms */
+#define GBS_NMAX 38
+#define GBS_PCOUNT (2 * GBS_KMAX + 4)
+/* odd-midpoint dense output: the highest midpoint derivative is mu = 2 kc - 1 - GBS_MUDIF */
+static const int GBS_MUDIF = 2;
 
 /* work layout: header, then n-vectors */
 typedef struct gbs_state {
@@ -97,9 +107,10 @@ enum {
     GV_Y = 0, GV_YLO, GV_F0, GV_YNEW, GV_YNEWLO, GV_FNEW, GV_ARG, GV_ZA, GV_ZB, GV_ZALO,
     GV_ZBLO, GV_SCAL, GV_T1LO, GV_YOLD, GV_YOLDLO, GV_T, /* tableau: GBS_KMAX vectors */
     GV_TL = GV_T + GBS_KMAX,                       /* its lo parts */
-    GV_D = GV_TL + GBS_KMAX,                       /* midpoint data: 4 per row */
-    GV_P = GV_D + 4 * GBS_KMAX,                    /* dense coefficients: 8 */
-    GV_COUNT = GV_P + 8
+    GV_D = GV_TL + GBS_KMAX,                       /* midpoint data: GBS_DSTRIDE per row */
+    GV_FQ = GV_D + GBS_DSTRIDE * GBS_KMAX,         /* f along one row's chain */
+    GV_P = GV_FQ + GBS_NMAX,                       /* dense coefficients */
+    GV_COUNT = GV_P + GBS_PCOUNT
 };
 
 long f2bp_gbs_work_size(long n)
@@ -122,7 +133,7 @@ int f2bp_gbs_init(double *work, long n, double t0, const double *y0)
 int f2bp_gbs_set_sequence(double *work, int seq)
 {
     gbs_state *st = (gbs_state *)(void *)work;
-    if (seq < 0 || seq > 2 || (st->started && seq != st->seq)) {
+    if (seq < 0 || seq > 3 || (st->started && seq != st->seq)) {
         return F2BP_STATUS_BAD_INPUT;
     }
     st->seq = seq;
@@ -139,11 +150,19 @@ void f2bp_gbs_current(const double *work, long n, double *t, double *y)
 /* scratch of one row */
 typedef struct gbs_chain {
     double *za, *zb, *zalo, *zblo, *arg, *t1, *t1lo;
+    double *fq; /* f_1 .. f_{nj-1} of the row (odd-midpoint sequence), else NULL */
 } gbs_chain;
 
 /* row with nj substeps: the midpoint chain in increments, carried as hi + lo pairs (TwoSum,
- * fma), T_j1 = t1 + t1lo; and the midpoint data, m = nj / 2:
- * D[0] = z_m, D[1] = f_m, D[2] = f_{m+1} - f_{m-1}, D[3] = f_{m+2} - 2 f_m + f_{m-2} */
+ * fma), T_j1 = t1 + t1lo; and the midpoint data (D == NULL: none), m = nj / 2:
+ * without c->fq: D[0] = z_m, D[1] = f_m, D[2] = f_{m+1} - f_{m-1},
+ *                D[3] = f_{m+2} - 2 f_m + f_{m-2};
+ * with c->fq (odd m, row j = (nj + 2) / 4): D[0] = z_m and, for d = 0 .. 2 j - 2,
+ *   D[d + 1] = H^(d+1) / (d+1)! * delta^d f_m / (2h)^d = H m^d delta^d f_m / (d+1)!,
+ *   delta g_i = g_{i+1} - g_{i-1} (the central difference of step 2h, [HNW] (9.36)), which
+ *   uses f_{m-d} .. f_{m+d}, all inside f_1 .. f_{nj-1}; delta^d f_m / (2h)^d approximates
+ *   y^(d+1)(x + H/2) with an error expansion in h^2 when m is odd in every row ([HNW] II.9,
+ *   Lemma 9.4 / (9.36)-(9.37)), so these values extrapolate in h^2 over the rows */
 static void gbs_row(f2bp_rhs_fn f, const double *p, long n, const double *y, const double *ylo,
                     const double *f0, double H, int nj, const gbs_chain *c, double *D,
                     long *nfev)
@@ -152,6 +171,7 @@ static void gbs_row(f2bp_rhs_fn f, const double *p, long n, const double *y, con
     const double h = H / (double)nj, h2 = 2.0 * h;
     double *za = c->za, *zb = c->zb, *zalo = c->zalo, *zblo = c->zblo, *fq = c->t1;
     double *D0 = D, *D1 = D + n, *D2 = D + 2 * n, *D3 = D + 3 * n;
+    const int odd = D != NULL && c->fq != NULL, plain = D != NULL && c->fq == NULL;
     long i;
     int q;
     for (i = 0; i < n; ++i) {
@@ -159,10 +179,16 @@ static void gbs_row(f2bp_rhs_fn f, const double *p, long n, const double *y, con
         zalo[i] = 0.0;
         zb[i] = h * f0[i];
         zblo[i] = fma(h, f0[i], -zb[i]);
-        D2[i] = 0.0;
-        D3[i] = 0.0;
     }
-    if (m - 2 == 0) {
+    if (plain) {
+        for (i = 0; i < n; ++i) {
+            D2[i] = 0.0;
+            D3[i] = 0.0;
+        }
+    }
+    if (!plain) {
+        /* no parity-class data */
+    } else if (m - 2 == 0) {
         memcpy(D3, f0, (size_t)n * sizeof(double));
     } else if (m - 1 == 0) {
         for (i = 0; i < n; ++i) {
@@ -170,14 +196,18 @@ static void gbs_row(f2bp_rhs_fn f, const double *p, long n, const double *y, con
         }
     }
     for (q = 1; q < nj; ++q) {
-        if (q == m) {
-            memcpy(D0, zb, (size_t)n * sizeof(double));
+        if (q == m && D != NULL) {
+            for (i = 0; i < n; ++i) {
+                D0[i] = zb[i] + zblo[i];
+            }
         }
         for (i = 0; i < n; ++i) {
             c->arg[i] = y[i] + (ylo[i] + zb[i]);
         }
         f(c->arg, p, fq);
-        if (q >= m - 2 && q <= m + 2) {
+        if (odd) {
+            memcpy(c->fq + (long)(q - 1) * n, fq, (size_t)n * sizeof(double));
+        } else if (plain && q >= m - 2 && q <= m + 2) {
             for (i = 0; i < n; ++i) {
                 switch (q - m) {
                 case -2: D3[i] = fq[i]; break;
@@ -202,6 +232,29 @@ static void gbs_row(f2bp_rhs_fn f, const double *p, long n, const double *y, con
     *nfev += nj - 1;
     memcpy(c->t1, zb, (size_t)n * sizeof(double));
     memcpy(c->t1lo, zblo, (size_t)n * sizeof(double));
+    if (odd) {
+        const int dmax = (nj + 2) / 2 - 2; /* 2 j - 2 */
+        double g[GBS_NMAX + 1], gn[GBS_NMAX + 1];
+        int d, a;
+        for (i = 0; i < n; ++i) {
+            double sc = H; /* H m^d / (d+1)! */
+            for (q = 1; q < nj; ++q) {
+                g[q] = c->fq[(long)(q - 1) * n + i];
+            }
+            D[n + i] = H * g[m];
+            for (d = 1; d <= dmax; ++d) {
+                /* g holds delta^(d-1) f on indices d .. nj - d; now delta^d f on d+1 .. nj-d-1 */
+                for (a = d + 1; a <= nj - d - 1; ++a) {
+                    gn[a] = g[a + 1] - g[a - 1];
+                }
+                for (a = d + 1; a <= nj - d - 1; ++a) {
+                    g[a] = gn[a];
+                }
+                sc *= (double)m / (double)(d + 1);
+                D[(long)(d + 1) * n + i] = sc * g[m];
+            }
+        }
+    }
 }
 
 /* insert row j (1-based; T_j1 = t1 + t1lo) into the tableau (T, TL): vectors l = 0..j-1 hold
@@ -329,7 +382,7 @@ static int gbs_dense(long n, const unsigned char *mask, const double *D, int kc,
             for (l = 0; l < nrow[s]; ++l) {
                 const int jj = rows[s][l];
                 const double half = 0.5 * (double)seq[jj - 1]; /* n_j / 2 */
-                const double raw = D[((jj - 1) * 4 + s) * n + i];
+                const double raw = D[((jj - 1) * GBS_DSTRIDE + s) * n + i];
                 js[l] = seq[jj - 1];
                 v[l] = s == 0 ? raw : s == 1 ? H * raw : s == 2 ? H * half * raw
                                                                 : H * half * half * raw;
@@ -344,9 +397,11 @@ static int gbs_dense(long n, const unsigned char *mask, const double *D, int kc,
         rhs[1] = H * f0[i] - dQm;
         rhs[2] = dy[i] - Qp;
         rhs[3] = H * fnew[i] - dQp;
-        for (r = 0; r < 4; ++r) {
+        for (r = 0; r <= S; ++r) {
             P[r * n + i] = B[r];
-            P[(4 + r) * n + i] = Mi[r][0] * rhs[0] + Mi[r][1] * rhs[1] + Mi[r][2] * rhs[2] +
+        }
+        for (r = 0; r < 4; ++r) {
+            P[(q + r) * n + i] = Mi[r][0] * rhs[0] + Mi[r][1] * rhs[1] + Mi[r][2] * rhs[2] +
                                  Mi[r][3] * rhs[3];
         }
         {
@@ -373,8 +428,8 @@ static int gbs_dense(long n, const unsigned char *mask, const double *D, int kc,
                 const double u = g == 0 ? -0.25 : 0.25;
                 const double b = ((B[3] * u + B[2]) * u + B[1]) * u + B[0];
                 const double bl = ((Bl[3] * u + Bl[2]) * u + Bl[1]) * u + Bl[0];
-                const double cc = ((P[(7) * n + i] * u + P[6 * n + i]) * u + P[5 * n + i]) * u +
-                                  P[4 * n + i];
+                const double cc = ((P[(q + 3) * n + i] * u + P[(q + 2) * n + i]) * u +
+                                   P[(q + 1) * n + i]) * u + P[q * n + i];
                 const double cl = ((Cl[3] * u + Cl[2]) * u + Cl[1]) * u + Cl[0];
                 const double d = (b + pow(u, q) * cc) - (bl + pow(u, S) * cl);
                 dmax = fmax(dmax, fabs(d));
@@ -388,22 +443,95 @@ static int gbs_dense(long n, const unsigned char *mask, const double *D, int kc,
     return S;
 }
 
-/* the dense output at te in the last step [t_old, t_old + h_old] */
+/* dense output of the odd-midpoint sequence (n_j = 4 j - 2), after Hairer & Ostermann (1990)
+ * as given in [HNW] II.9, (9.36)-(9.40), our implementation.  Accepted column kc:
+ *   the midpoint derivative of order l (scaled, B_l = H^l y^(l)(x + H/2) / l!) is the
+ *   Aitken-Neville extrapolation in h^2 of the row values D[l] over the rows j = lambda_l .. kc
+ *   that have it (lambda_l = ceil((l + 1) / 2), [HNW] (9.37)-(9.38)), l = 0 .. mu,
+ *   mu = 2 kc - 1 - GBS_MUDIF (at least 1);
+ *   P(theta), theta = (x - t) / H, u = theta - 1/2, of degree mu + 4 ([HNW] (9.39)):
+ *   P(u) = sum_{l<=mu} B_l u^l + u^(mu+1) (C_0 + C_1 u + C_2 u^2 + C_3 u^3) with
+ *   P(-1/2) = 0, P'(-1/2) = H f0, P(1/2) = dy, P'(1/2) = H fnew (y - y0 in increments);
+ *   error estimate ([HNW] (9.40)): the interpolant of degree mu + 3 (without B_mu) differs
+ *   from P by C_3 u^mu (u^2 - 1/4)^2 exactly (both satisfy the same end conditions and agree
+ *   in u^0 .. u^(mu-1)), so errint = || C_3 || max |u^mu (u^2 - 1/4)^2| in the scaled RMS
+ *   norm.  Stores P[0 .. mu + 4] and returns S = mu. */
+static int gbs_dense_odd(long n, const unsigned char *mask, const double *D, int kc,
+                         const int *seq, const double *f0, const double *fnew, double H,
+                         const double *dy, double *P, const double *scal, double *errint)
+{
+    int mu = 2 * kc - 1 - GBS_MUDIF, js[GBS_KMAX], l, j, r, c, q;
+    double M[4][4], Mi[4][4], v[GBS_KMAX], esum = 0.0, wmax, u2;
+    long i;
+    if (mu < 1) {
+        mu = 1;
+    }
+    q = mu + 1;
+    for (r = 0; r < 2; ++r) {
+        const double u = r == 0 ? -0.5 : 0.5;
+        for (c = 0; c < 4; ++c) {
+            M[2 * r][c] = pow(u, q + c);
+            M[2 * r + 1][c] = (double)(q + c) * pow(u, q + c - 1);
+        }
+    }
+    gbs_inv4(M, Mi);
+    /* max of |u^mu (u^2 - 1/4)^2| on [-1/2, 1/2]: at u^2 = mu / (4 (mu + 4)) */
+    u2 = (double)mu / (4.0 * (double)(mu + 4));
+    wmax = pow(u2, 0.5 * (double)mu) * (u2 - 0.25) * (u2 - 0.25);
+    for (i = 0; i < n; ++i) {
+        double pm = 0.0, pp = 0.0, dpm = 0.0, dpp = 0.0, rhs[4], sg = 1.0;
+        for (l = 0; l <= mu; ++l) {
+            const int lam = (l + 2) / 2;
+            int L = 0;
+            double b;
+            for (j = lam; j <= kc; ++j) {
+                js[L] = seq[j - 1];
+                v[L++] = D[((long)(j - 1) * GBS_DSTRIDE + l) * n + i];
+            }
+            b = gbs_neville(v, js, L);
+            P[(long)l * n + i] = b;
+            /* P and dP/du of the midpoint part at u = -1/2, +1/2 */
+            {
+                const double ul = pow(0.5, l), dul = l > 0 ? (double)l * pow(0.5, l - 1) : 0.0;
+                pp += b * ul;
+                pm += sg * b * ul;
+                dpp += b * dul;
+                dpm -= sg * b * dul;
+            }
+            sg = -sg;
+        }
+        rhs[0] = -pm;
+        rhs[1] = H * f0[i] - dpm;
+        rhs[2] = dy[i] - pp;
+        rhs[3] = H * fnew[i] - dpp;
+        for (r = 0; r < 4; ++r) {
+            P[(long)(q + r) * n + i] = Mi[r][0] * rhs[0] + Mi[r][1] * rhs[1] +
+                                       Mi[r][2] * rhs[2] + Mi[r][3] * rhs[3];
+        }
+        if (mask == NULL || mask[i]) {
+            const double e = fabs(P[(long)(q + 3) * n + i]) * wmax / scal[i];
+            esum += e * e;
+        }
+    }
+    *errint = sqrt(esum / (double)f2bp_mask_count(mask, n));
+    return mu;
+}
+
+/* the dense output at te in the last step [t_old, t_old + h_old]: P(u) = sum of P_s u^s,
+ * s = 0 .. S + 4 (Horner), u = theta - 1/2 */
 static void gbs_dense_eval(const double *P, int S, long n, const double *yold,
                            const double *yoldlo, double t_old, double tolo, double h_old,
                            double te, double *out)
 {
     const double u = ((te - t_old) - tolo) / h_old - 0.5;
-    double uq = 1.0;
     long i;
     int s;
-    for (s = 0; s <= S; ++s) {
-        uq *= u;
-    }
     for (i = 0; i < n; ++i) {
-        const double b = ((P[3 * n + i] * u + P[2 * n + i]) * u + P[n + i]) * u + P[i];
-        const double c = ((P[7 * n + i] * u + P[6 * n + i]) * u + P[5 * n + i]) * u + P[4 * n + i];
-        out[i] = yold[i] + (yoldlo[i] + (b + uq * c));
+        double b = P[(long)(S + 4) * n + i];
+        for (s = S + 3; s >= 0; --s) {
+            b = b * u + P[(long)s * n + i];
+        }
+        out[i] = yold[i] + (yoldlo[i] + b);
     }
 }
 
@@ -476,7 +604,7 @@ static void gbs_ev_interp(void *vctx, double t, double *y, f2bp_stats *stats)
     s = (t - c->t) - c->tlo;
     for (j = 1; j <= c->kc; ++j) {
         gbs_row(c->f, c->p, n, c->y, c->ylo, c->f0, s, c->seq[j - 1], c->ch,
-                c->D + (long)(j - 1) * 4 * n, &stats->nfev);
+                c->D + (long)(j - 1) * GBS_DSTRIDE * n, &stats->nfev);
         gbs_extrapolate(n, c->T, c->TL, j, c->seq, c->ch->t1, c->ch->t1lo);
     }
     for (i = 0; i < n; ++i) {
@@ -496,6 +624,9 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     double *yold = V + GV_YOLD * n, *yoldlo = V + GV_YOLDLO * n, *T = V + GV_T * n;
     double *TL = V + GV_TL * n, *D = V + GV_D * n, *P = V + GV_P * n;
     const int sq = st->seq, *seq = GBS_SEQ[sq], kmax = GBS_ROWS[sq];
+    /* odd midpoints in every row: the dense output of every step enters the step-size control
+     * (outputs never change the steps); otherwise it is built for steps holding an output */
+    const int odd = sq == F2BP_GBS_SEQ_ODEX;
     double A[GBS_KMAX + 1];
     gbs_chain ch;
     double t = st->t, tlo = st->tlo, H = st->H;
@@ -516,6 +647,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
     ch.arg = V + GV_ARG * n;
     ch.t1 = V + GV_SCAL * n;
     ch.t1lo = V + GV_T1LO * n;
+    ch.fq = odd ? V + GV_FQ * n : NULL;
     /* A_j: right-hand side evaluations for rows 1..j, f at the new point included */
     A[0] = 1.0;
     for (j = 1; j <= kmax; ++j) {
@@ -560,7 +692,7 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 H = (t_end - t) - tlo;
                 last = 1;
             }
-            if (te < t + H && st->hint > 0.0) {
+            if (!odd && te < t + H && st->hint > 0.0) {
                 /* an output inside the step: keep the dense output accurate (its error
                  * estimate, scaled from the last step that built it like H^(S+4)) */
                 const double ex = (double)st->sint + 4.0;
@@ -580,8 +712,8 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
             stats->nsteps += 1;
             for (j = 1; j <= k + 1; ++j) {
                 double err = 0.0;
-                gbs_row(f, p, n, y, ylo, f0, H, seq[j - 1], &ch, D + (long)(j - 1) * 4 * n,
-                        &stats->nfev);
+                gbs_row(f, p, n, y, ylo, f0, H, seq[j - 1], &ch,
+                        D + (long)(j - 1) * GBS_DSTRIDE * n, &stats->nfev);
                 gbs_extrapolate(n, T, TL, j, seq, ch.t1, ch.t1lo);
                 if (j == 1) {
                     continue;
@@ -727,9 +859,36 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                 Hn = Hj[kc] * A[knew] / A[kc];
             }
             Hn = fmin(Hn, hmax);
-            /* dense output only when an output time falls inside this step; if its error
-             * estimate is above the tolerance, the step is redone shorter (or landing on te) */
-            if (te <= t_new) {
+            if (odd) {
+                /* the dense output of every step; a step whose interpolation error estimate is
+                 * above the tolerance is rejected with a smaller H ([HNW] II.9, the step-size
+                 * control with errint), and the next step is limited the same way */
+                double eint, *scal = ch.arg, ex, fac;
+                for (c = 0; c < n; ++c) {
+                    scal[c] = (atol_vec ? atol_vec[c] : atol) +
+                              fmax(rtol, GBS_DEPS) * fmax(fabs(y[c]), fabs(ynew[c]));
+                }
+                st->ds = gbs_dense_odd(n, mask, D, kc, seq, f0, fnew, H,
+                                       T + (long)(kc - 1) * n, P, scal, &eint);
+                st->eint = eint;
+                st->hint = H;
+                st->sint = st->ds;
+                ex = (double)st->ds + 4.0;
+                fac = eint > 0.0 ? GBS_DSAFE * pow(eint / GBS_DTOL, -1.0 / ex) : HUGE_VAL;
+                if (eint > GBS_DTOL) {
+                    H = H * fmax(0.2, fac);
+                    k = knew;
+                    reject = 1;
+                    stats->nreject += 1;
+                    st->dense = 0;
+                    continue;
+                }
+                Hn = fmin(Hn, H * fac);
+                st->dense = 1;
+            } else if (te <= t_new) {
+                /* dense output only when an output time falls inside this step; if its error
+                 * estimate is above the tolerance, the step is redone shorter (or landing on
+                 * te) */
                 double eint, *scal = ch.arg;
                 for (c = 0; c < n; ++c) {
                     scal[c] = (atol_vec ? atol_vec[c] : atol) +
@@ -866,7 +1025,7 @@ int f2bp_gbs_step(f2bp_rhs_fn f, const double *p, long n, const double *y, doubl
     gbs_chain ch;
     long i;
     int j;
-    if (n <= 0 || seq < 0 || seq > 2 || k < 1 || k > GBS_ROWS[seq] || !(H > 0.0)
+    if (n <= 0 || seq < 0 || seq > 3 || k < 1 || k > GBS_ROWS[seq] || !(H > 0.0)
         || !isfinite(H)) {
         return F2BP_STATUS_BAD_INPUT;
     }
@@ -877,6 +1036,7 @@ int f2bp_gbs_step(f2bp_rhs_fn f, const double *p, long n, const double *y, doubl
     ch.arg = work + 4 * n;
     ch.t1 = work + 5 * n;
     ch.t1lo = work + 6 * n;
+    ch.fq = NULL; /* D gets the 4-vector parity-class data of one row (unused) */
     ylo = work + 7 * n;
     f0 = work + 8 * n;
     D = work + 9 * n;  /* midpoint data: 4 vectors (unused here, written by gbs_row) */

@@ -159,13 +159,17 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                  const f2bp_options *opt, f2bp_stats *stats);
 void f2bp_gbs_current(const double *work, long n, double *t, double *y);
 /* step-number sequence, set after f2bp_gbs_init and before the first run (BAD_INPUT otherwise):
- * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ..., Romberg 2, 4, 8, ... (default)
+ * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ..., Romberg 2, 4, 8, ... (default),
+ * odex 2, 6, 10, 14, ... (n_j = 4 j - 2, odd midpoints: the Hairer-Ostermann dense output of
+ * degree 2 kc + 2 - MUDIF on every step, its error estimate in the step-size control, so the
+ * steps do not depend on the output times; HNW II.9 (9.36)-(9.40)).
  * The harmonic sequence is cheapest per order, but its extrapolation weights amplify round-off
  * (sum |weights| = 256 for 9 rows, vs 8 for Bulirsch and 2 for Romberg): below rtol ~ 1e-15 its
  * error estimates hit that noise and the steps collapse. */
 #define F2BP_GBS_SEQ_HARMONIC 0
 #define F2BP_GBS_SEQ_BULIRSCH 1
 #define F2BP_GBS_SEQ_ROMBERG 2
+#define F2BP_GBS_SEQ_ODEX 3
 int f2bp_gbs_set_sequence(double *work, int seq);
 /* One extrapolated step T_kk (rows 1..k of sequence seq, no error control) from y with step H,
  * autonomous f; work: f2bp_gbs_step_work_size(n, k) doubles; *nfev is incremented by the
