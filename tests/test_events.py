@@ -266,14 +266,15 @@ def test_non_terminal_events_do_not_change_the_trajectory(be):
         if method == "dop853":
             return S.Dop853(be.lib, be.rhs_ptr, p, z0(), 0.0, rtol=1e-12, atol=1e-12,
                             t_end=t_eval[-1], events=events)
-        if method == "gbs":
+        if method in ("gbs", "gbs_odex"):
             return S.Gbs(be.lib, be.rhs_ptr, p, z0(), 0.0, rtol=1e-12, atol=1e-12,
-                         t_end=t_eval[-1], events=events)
+                         t_end=t_eval[-1], events=events,
+                         sequence="odex" if method == "gbs_odex" else "romberg")
         if method == "rk4":
             return S.Rk4(be.lib, be.rhs_ptr, p, z0(), 0.0, h=h, events=events)
         return S.Splitting(be.lib, be.potential_ptr, p, z0(), 0.0, h=h, events=events)
 
-    for method in ("dop853", "gbs", "rk4", "splitting"):
+    for method in ("dop853", "gbs", "gbs_odex", "rk4", "splitting"):
         a, b = make(method, []), make(method, evs)
         ya, yb = np.empty((t_eval.size, a.dim)), np.empty((t_eval.size, b.dim))
         assert a.advance(t_eval, ya) == b.advance(t_eval, yb) == cabi.SUCCESS
@@ -283,7 +284,8 @@ def test_non_terminal_events_do_not_change_the_trajectory(be):
         assert len(b.take_events()) >= 5, method
 
 
-@pytest.mark.parametrize("method,tol", [("gbs", 2e-12), ("rk4", 1e-9), ("splitting", 1e-5)])
+@pytest.mark.parametrize("method,tol", [("gbs", 2e-12), ("gbs_odex", 2e-12), ("rk4", 1e-9),
+                                        ("splitting", 1e-5)])
 def test_event_times_of_the_other_methods(be, method, tol):
     """Periapsis/apoapsis times (radial velocity) and a terminal separation stop of gbs, rk4
     (re-stepping) and splitting (re-stepping, Strang) against Kepler's equation; the tolerance
@@ -293,9 +295,10 @@ def test_event_times_of_the_other_methods(be, method, tol):
     t_end = 2.2 * T
 
     def make(events):
-        if method == "gbs":
+        if method in ("gbs", "gbs_odex"):
             return S.Gbs(be.lib, be.rhs_ptr, p, z0(), 0.0, rtol=1e-13, atol=1e-13, t_end=t_end,
-                         events=events)
+                         events=events,
+                         sequence="odex" if method == "gbs_odex" else "romberg")
         if method == "rk4":
             return S.Rk4(be.lib, be.rhs_ptr, p, z0(), 0.0, h=h, events=events)
         return S.Splitting(be.lib, be.potential_ptr, p, z0(), 0.0, h=h, events=events)

@@ -14,7 +14,10 @@ Methods (:data:`f2bp_sym.contract.METHODS`):
     adaptive order and step, compensated, with a degree <= 7 dense output whose error is
     checked (a step containing an output time may be shortened: with many outputs per orbit,
     about one step per output).  ``sequence``: ``"romberg"`` (default), ``"bulirsch"``,
-    ``"harmonic"``.  C backend only.
+    ``"harmonic"``, ``"odex"`` (n_j = 4j - 2: a dense output of degree 2k after Hairer &
+    Ostermann on every step, its error estimate in the step-size control, so outputs never
+    change the steps and cost interpolation only; its round-off floor is higher than
+    romberg's, see docs/performance.md).  C backend only.
 ``"rk4"``
     Classical fixed-step Runge-Kutta.  Output rule (also for ``"splitting"``): from the start of
     an output interval (the current time or the previous output time) to the next output the
@@ -210,7 +213,7 @@ class Integrator:
     method; ``"radii"``: the sum of the bounding radii ``p.radii``, where the expansion stops
     converging), ``splitting_order`` (2 or 4),
     ``precision`` (dop853: ``"auto"``, ``"plain"``, ``"compensated"``), ``sequence`` (gbs:
-    ``"romberg"``, ``"bulirsch"``, ``"harmonic"``), ``max_steps`` (per propagate call),
+    ``"romberg"``, ``"bulirsch"``, ``"harmonic"``, ``"odex"``), ``max_steps`` (per propagate call),
     ``variational`` (integrate the state-transition matrix with z: dop853, gbs, rk4 on the C
     backend, not with ``attitude=True``; ``.stm`` and ``Solution.stm``), ``tides`` (a
     :class:`~.tides.Tides`: integrate the generated ``rhs_tidal``, the constant-lag tidal

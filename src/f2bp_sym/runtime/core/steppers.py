@@ -38,6 +38,7 @@ __all__ = [
     "EventHit",
     "EventSpec",
     "Gbs",
+    "gbs_dense_step",
     "gbs_step",
     "Rk4",
     "Splitting",
@@ -373,7 +374,9 @@ class Dop853(_Adaptive):
 class Gbs(_Adaptive):
     """Gragg-Bulirsch-Stoer extrapolation in C (options as :class:`Dop853`); ``sequence``: the
     step-number sequence, ``"romberg"`` (2, 4, 8, ...; default), ``"bulirsch"`` (2, 4, 6, 8,
-    12, ...) or ``"harmonic"`` (2, 4, 6, 8, ...)."""
+    12, ...), ``"harmonic"`` (2, 4, 6, 8, ...) or ``"odex"`` (2, 6, 10, 14, ...: the
+    Hairer-Ostermann dense output on every step with its error in the step-size control, so
+    the steps do not depend on the output times)."""
 
     def __init__(self, lib: ctypes.CDLL, fn: int, p: Any, y0: Any, t0: float, *, rtol: float,
                  atol: float | np.ndarray, h0: float = 0.0, hmax: float = 0.0,
@@ -420,6 +423,26 @@ def gbs_step(lib: ctypes.CDLL, fn: int, p: Any, y: Any, H: float, k: int,
     if status != cabi.SUCCESS:
         raise ValueError(f"f2bp_gbs_step: status {cabi.STATUS_NAMES.get(status, status)} "
                          f"(k = {k}, H = {H!r})")
+    return out, int(nfev.value)
+
+
+def gbs_dense_step(lib: ctypes.CDLL, fn: int, p: Any, y: Any, H: float, k: int,
+                   theta: float) -> tuple[np.ndarray, int]:
+    """The dense output at ``theta`` in [0, 1] of one ``"odex"``-sequence step (rows ``1..k``,
+    no error control) from ``y`` over ``H`` (``f2bp_gbs_dense_step``: the Hairer-Ostermann
+    interpolant :class:`Gbs` builds with that sequence, HNW Solving ODEs I, Sec. II.9,
+    "Dense output"); returns ``(y(theta H), nfev)``."""
+    lib = cabi.declare(lib)
+    y = np.ascontiguousarray(y, dtype=np.float64).ravel()
+    pv = np.ascontiguousarray(p, dtype=np.float64)
+    work = np.zeros(lib.f2bp_gbs_dense_step_work_size(y.size, int(k)))
+    out = np.empty_like(y)
+    nfev = ctypes.c_long(0)
+    status = lib.f2bp_gbs_dense_step(fn, _addr(pv), y.size, _addr(y), float(H), int(k),
+                                     float(theta), _addr(work), _addr(out), ctypes.byref(nfev))
+    if status != cabi.SUCCESS:
+        raise ValueError(f"f2bp_gbs_dense_step: status {cabi.STATUS_NAMES.get(status, status)} "
+                         f"(k = {k}, H = {H!r}, theta = {theta!r})")
     return out, int(nfev.value)
 
 

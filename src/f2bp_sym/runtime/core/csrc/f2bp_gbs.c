@@ -73,7 +73,7 @@ static const int GBS_SEQ[4][GBS_KMAX] = {
     {2, 4, 6, 8, 10, 12, 14, 16, 18, 20},     /* harmonic (Deuflhard) */
     {2, 4, 6, 8, 12, 16, 24, 32, 48, 64},     /* Bulirsch */
     {2, 4, 8, 16, 32, 64, 128, 256, 0, 0},    /* Romberg */
-    {2, 6, 10, 14, 18, 22, 26, 30, 34, 38},   /* n_j = 4 j - 2 ([HNW] (9.35), odd n_j / 2) */
+    {2, 6, 10, 14, 18, 22, 26, 30, 34, 38},   /* n_j = 4 j - 2 ([HNW] II.9, odd n_j / 2) */
 };
 static const int GBS_ROWS[4] = {10, 10, 8, 10};
 /* vectors of midpoint data per row: 4 for the parity-class dense output, 2 j for row j of the
@@ -83,8 +83,9 @@ static const int GBS_ROWS[4] = {10, 10, 8, 10};
  * and 4 Hermite terms */
 #define GBS_NMAX 38
 #define GBS_PCOUNT (2 * GBS_KMAX + 4)
-/* odd-midpoint dense output: the highest midpoint derivative is mu = 2 kc - 1 - GBS_MUDIF */
-static const int GBS_MUDIF = 2;
+/* odd-midpoint dense output: the highest midpoint derivative is mu = 2 kc - 1 - GBS_MUDIF (the
+ * choice is explained at gbs_dense_odd) */
+static const int GBS_MUDIF = 3;
 
 /* work layout: header, then n-vectors */
 typedef struct gbs_state {
@@ -159,10 +160,10 @@ typedef struct gbs_chain {
  *                D[3] = f_{m+2} - 2 f_m + f_{m-2};
  * with c->fq (odd m, row j = (nj + 2) / 4): D[0] = z_m and, for d = 0 .. 2 j - 2,
  *   D[d + 1] = H^(d+1) / (d+1)! * delta^d f_m / (2h)^d = H m^d delta^d f_m / (d+1)!,
- *   delta g_i = g_{i+1} - g_{i-1} (the central difference of step 2h, [HNW] (9.36)), which
+ *   delta g_i = g_{i+1} - g_{i-1} (the central difference of step 2h, [HNW] II.9), which
  *   uses f_{m-d} .. f_{m+d}, all inside f_1 .. f_{nj-1}; delta^d f_m / (2h)^d approximates
  *   y^(d+1)(x + H/2) with an error expansion in h^2 when m is odd in every row ([HNW] II.9,
- *   Lemma 9.4 / (9.36)-(9.37)), so these values extrapolate in h^2 over the rows */
+ *   "Dense output"), so these values extrapolate in h^2 over the rows */
 static void gbs_row(f2bp_rhs_fn f, const double *p, long n, const double *y, const double *ylo,
                     const double *f0, double H, int nj, const gbs_chain *c, double *D,
                     long *nfev)
@@ -444,18 +445,28 @@ static int gbs_dense(long n, const unsigned char *mask, const double *D, int kc,
 }
 
 /* dense output of the odd-midpoint sequence (n_j = 4 j - 2), after Hairer & Ostermann (1990)
- * as given in [HNW] II.9, (9.36)-(9.40), our implementation.  Accepted column kc:
+ * as given in [HNW] II.9, "Dense output", our implementation.  Accepted column kc:
  *   the midpoint derivative of order l (scaled, B_l = H^l y^(l)(x + H/2) / l!) is the
  *   Aitken-Neville extrapolation in h^2 of the row values D[l] over the rows j = lambda_l .. kc
- *   that have it (lambda_l = ceil((l + 1) / 2), [HNW] (9.37)-(9.38)), l = 0 .. mu,
- *   mu = 2 kc - 1 - GBS_MUDIF (at least 1);
- *   P(theta), theta = (x - t) / H, u = theta - 1/2, of degree mu + 4 ([HNW] (9.39)):
+ *   that have it (lambda_l = ceil((l + 1) / 2)), l = 0 .. mu,
+ *   mu = max(1, 2 kc - 1 - GBS_MUDIF);
+ *   P(theta), theta = (x - t) / H, u = theta - 1/2, of degree mu + 4 (Hermite):
  *   P(u) = sum_{l<=mu} B_l u^l + u^(mu+1) (C_0 + C_1 u + C_2 u^2 + C_3 u^3) with
  *   P(-1/2) = 0, P'(-1/2) = H f0, P(1/2) = dy, P'(1/2) = H fnew (y - y0 in increments);
- *   error estimate ([HNW] (9.40)): the interpolant of degree mu + 3 (without B_mu) differs
+ *   the interpolation error is O(H^(2 kc)) (Hairer & Ostermann 1990; measured slope 2 k in
+ *   tests/test_gbs_dense.py), one order below the step's;
+ *   error estimate (as in [HNW] II.9): the interpolant of degree mu + 3 (without B_mu) differs
  *   from P by C_3 u^mu (u^2 - 1/4)^2 exactly (both satisfy the same end conditions and agree
  *   in u^0 .. u^(mu-1)), so errint = || C_3 || max |u^mu (u^2 - 1/4)^2| in the scaled RMS
- *   norm.  Stores P[0 .. mu + 4] and returns S = mu. */
+ *   norm, which scales like H^(mu + 4).
+ * GBS_MUDIF = 3 (mu = 2 kc - 4, degree 2 kc) was chosen by measurement: the largest error of the
+ * dense output between step ends, relative to the tolerance (local, against the exact solution
+ * from the step's start; e = 0.6 Kepler, 3 orbits, tol 1e-8 .. 1e-15), and the steps:
+ *   MUDIF 0: 7 .. 19 x tol, 48 .. 95 steps;  MUDIF 2: 4 .. 29 x tol, 48 .. 98 steps;
+ *   MUDIF 3: 0.3 .. 2.4 x tol, 64 .. 163 steps;  MUDIF 4: 0.02 .. 4 x tol, 93 .. 745 steps
+ * (larger mu: the estimate misses the O(H^(2 kc)) error of the extrapolated midpoint data;
+ * smaller mu: the estimate, of order H^(mu + 4) < H^(2 kc), is pessimistic).
+ * Stores P[0 .. mu + 4] and returns S = mu. */
 static int gbs_dense_odd(long n, const unsigned char *mask, const double *D, int kc,
                          const int *seq, const double *f0, const double *fnew, double H,
                          const double *dy, double *P, const double *scal, double *errint)
@@ -490,7 +501,7 @@ static int gbs_dense_odd(long n, const unsigned char *mask, const double *D, int
             }
             b = gbs_neville(v, js, L);
             P[(long)l * n + i] = b;
-            /* P and dP/du of the midpoint part at u = -1/2, +1/2 */
+            /* P and dP/du of the midpoint part at u = -1/2 (sg = (-1)^l) and u = +1/2 */
             {
                 const double ul = pow(0.5, l), dul = l > 0 ? (double)l * pow(0.5, l - 1) : 0.0;
                 pp += b * ul;
@@ -1054,6 +1065,72 @@ int f2bp_gbs_step(f2bp_rhs_fn f, const double *p, long n, const double *y, doubl
     for (i = 0; i < n; ++i) {
         const long q = (long)(k - 1) * n + i;
         yout[i] = y[i] + (T[q] + TL[q]);
+        if (!isfinite(yout[i])) {
+            return F2BP_STATUS_NONFINITE;
+        }
+    }
+    return F2BP_STATUS_SUCCESS;
+}
+
+long f2bp_gbs_dense_step_work_size(long n, int k)
+{
+    const long kk = k > 0 ? (long)k : 0;
+    return (11 + kk * GBS_DSTRIDE + GBS_NMAX + 2 * kk + GBS_PCOUNT) * n;
+}
+
+/* One step of the odex sequence (rows 1..k, no error control) from y over H and its dense output
+ * (gbs_dense_odd, the interpolant of f2bp_gbs_run with that sequence, column k) at theta in
+ * [0, 1]: yout = P(theta).  For tests of the interpolant's order ([HNW] II.9, "Dense output").
+ * work: f2bp_gbs_dense_step_work_size(n, k) doubles; yout: n doubles. */
+int f2bp_gbs_dense_step(f2bp_rhs_fn f, const double *p, long n, const double *y, double H, int k,
+                        double theta, double *work, double *yout, long *nfev)
+{
+    const int *seq = GBS_SEQ[F2BP_GBS_SEQ_ODEX];
+    double *ylo, *f0, *fnew, *D, *T, *TL, *P, *scal, *ye, eint;
+    gbs_chain ch;
+    long i;
+    int j, S;
+    if (n <= 0 || k < 1 || k > GBS_ROWS[F2BP_GBS_SEQ_ODEX] || !(H > 0.0) || !isfinite(H) ||
+        !(theta >= 0.0 && theta <= 1.0)) {
+        return F2BP_STATUS_BAD_INPUT;
+    }
+    ch.za = work;
+    ch.zb = work + n;
+    ch.zalo = work + 2 * n;
+    ch.zblo = work + 3 * n;
+    ch.arg = work + 4 * n;
+    ch.t1 = work + 5 * n;
+    ch.t1lo = work + 6 * n;
+    ylo = work + 7 * n;
+    f0 = work + 8 * n;
+    fnew = work + 9 * n;
+    scal = work + 10 * n;
+    D = work + 11 * n;
+    ch.fq = D + (long)k * GBS_DSTRIDE * n;
+    T = ch.fq + (long)GBS_NMAX * n;
+    TL = T + (long)k * n;
+    P = TL + (long)k * n;
+    for (i = 0; i < n; ++i) {
+        ylo[i] = 0.0;
+        scal[i] = 1.0;
+    }
+    f(y, p, f0);
+    ++*nfev;
+    for (j = 1; j <= k; ++j) {
+        gbs_row(f, p, n, y, ylo, f0, H, seq[j - 1], &ch, D + (long)(j - 1) * GBS_DSTRIDE * n,
+                nfev);
+        gbs_extrapolate(n, T, TL, j, seq, ch.t1, ch.t1lo);
+    }
+    ye = ch.arg;
+    for (i = 0; i < n; ++i) {
+        const long q = (long)(k - 1) * n + i;
+        ye[i] = y[i] + (T[q] + TL[q]);
+    }
+    f(ye, p, fnew);
+    ++*nfev;
+    S = gbs_dense_odd(n, NULL, D, k, seq, f0, fnew, H, T + (long)(k - 1) * n, P, scal, &eint);
+    gbs_dense_eval(P, S, n, y, ylo, 0.0, 0.0, H, theta * H, yout);
+    for (i = 0; i < n; ++i) {
         if (!isfinite(yout[i])) {
             return F2BP_STATUS_NONFINITE;
         }

@@ -161,8 +161,8 @@ void f2bp_gbs_current(const double *work, long n, double *t, double *y);
 /* step-number sequence, set after f2bp_gbs_init and before the first run (BAD_INPUT otherwise):
  * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ..., Romberg 2, 4, 8, ... (default),
  * odex 2, 6, 10, 14, ... (n_j = 4 j - 2, odd midpoints: the Hairer-Ostermann dense output of
- * degree 2 kc + 2 - MUDIF on every step, its error estimate in the step-size control, so the
- * steps do not depend on the output times; HNW II.9 (9.36)-(9.40)).
+ * degree 2 kc (column kc) on every step, its error estimate in the step-size control, so the
+ * steps do not depend on the output times; HNW II.9 "Dense output").
  * The harmonic sequence is cheapest per order, but its extrapolation weights amplify round-off
  * (sum |weights| = 256 for 9 rows, vs 8 for Bulirsch and 2 for Romberg): below rtol ~ 1e-15 its
  * error estimates hit that noise and the steps collapse. */
@@ -178,6 +178,12 @@ int f2bp_gbs_set_sequence(double *work, int seq);
 long f2bp_gbs_step_work_size(long n, int k);
 int f2bp_gbs_step(f2bp_rhs_fn f, const double *p, long n, const double *y, double H, int k,
                   int seq, double *work, double *yout, long *nfev);
+/* One odex-sequence step (rows 1..k, no error control) from y over H and its dense output at
+ * theta in [0, 1] (the interpolant f2bp_gbs_run builds with that sequence): for tests of the
+ * interpolant's order.  BAD_INPUT for k outside 1..10, H <= 0 or theta outside [0, 1]. */
+long f2bp_gbs_dense_step_work_size(long n, int k);
+int f2bp_gbs_dense_step(f2bp_rhs_fn f, const double *p, long n, const double *y, double H, int k,
+                        double theta, double *work, double *yout, long *nfev);
 
 /* ---- RK4: classical fixed-step Runge-Kutta.  From the time t_a where an output interval starts
  * (t0 or the previous output time) to t_eval[i] the stepper takes
