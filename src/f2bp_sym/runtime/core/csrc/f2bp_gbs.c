@@ -51,6 +51,11 @@
 /* column kc.  The interpolant P(theta), theta = (x - t) / H, of degree S + 4 (S <= 3) matches */
 /* these S + 1 midpoint derivatives and y, H f at both ends of the step.  It is only built   */
 /* when an output time falls in the step.                                                     */
+/* With the odex sequence (n_j = 4 j - 2, all midpoints odd) the dense output is instead     */
+/* Hairer & Ostermann's (gbs_dense_odd): midpoint derivatives up to 2 kc - 4 from central    */
+/* differences of f along each row, built on every accepted step, its error estimate in the  */
+/* step-size control (a step whose interpolant is not within the tolerance is rejected), so  */
+/* the steps never depend on the output times.                                                */
 /* ------------------------------------------------------------------------------------------ */
 
 #define GBS_KMAX F2BP_GBS_KMAX

@@ -145,7 +145,8 @@ int f2bp_dop853_set_precision(double *work, int mode);
  * atol_vec, h = initial step or 0, hmax, t_end as for DOP853), y and t carried with their
  * rounding errors (TwoSum), dense output of degree <= 7 from midpoint derivatives (no extra
  * evaluations; built only for steps that contain an output time; when its error estimate is
- * above the tolerance such a step is shortened or ends on the output time).  Work:
+ * above the tolerance such a step is shortened or ends on the output time; with the odex
+ * sequence: Hairer & Ostermann's dense output on every step instead, see below).  Work:
  * f2bp_gbs_work_size(n) doubles holding the whole integrator state between calls (results do
  * not depend on where calls end).  opt->error_mask (dop853 and gbs): the error norms (steps,
  * start-up step, gbs's dense-output estimate) run over the flagged components only, so a
