@@ -147,6 +147,7 @@ def local_dense_error(kep, tol, e=0.6, orbits=3):
         if status == cabi.SUCCESS:
             return worst
         assert status == cabi.MAX_STEPS
+        assert st.stats.nsteps < 400  # measured <= 164 (tol 1e-15): long steps
 
 
 @pytest.mark.parametrize("tol", [1e-8, 1e-11, 1e-14])
