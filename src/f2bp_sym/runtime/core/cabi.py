@@ -48,7 +48,7 @@ EVENT_KINDS: dict[str, int] = dict(contract.EVENT_KINDS)
 #: precision modes of f2bp_dop853_set_precision (F2BP_DOP853_AUTO, _PLAIN, _COMPENSATED)
 DOP853_PRECISION: dict[str, int] = {"auto": 0, "plain": 1, "compensated": 2}
 #: step-number sequences of f2bp_gbs_set_sequence (F2BP_GBS_SEQ_HARMONIC, _BULIRSCH, _ROMBERG)
-GBS_SEQUENCES: dict[str, int] = {"harmonic": 0, "bulirsch": 1, "romberg": 2}
+GBS_SEQUENCES: dict[str, int] = {"harmonic": 0, "bulirsch": 1, "romberg": 2, "odex": 3}
 
 #: methods of the batched driver f2bp_batch_* (F2BP_BATCH_DOP853, _GBS, _RK4)
 BATCH_METHODS: dict[str, int] = {"dop853": 0, "gbs": 1, "rk4": 2}
@@ -133,6 +133,9 @@ def _signatures() -> dict[str, tuple[type | None, list[type]]]:
         "f2bp_gbs_current": (None, [_VP, _L, _VP, _VP]),
         "f2bp_gbs_step_work_size": (_L, [_L, _I]),
         "f2bp_gbs_step": (_I, [_VP, _VP, _L, _VP, _D, _I, _I, _VP, _VP, ctypes.POINTER(_L)]),
+        "f2bp_gbs_dense_step_work_size": (_L, [_L, _I]),
+        "f2bp_gbs_dense_step": (_I, [_VP, _VP, _L, _VP, _D, _I, _D, _VP, _VP,
+                                     ctypes.POINTER(_L)]),
         "f2bp_rk4_work_size": (_L, [_L]),
         "f2bp_rk4_init": (_I, [_VP, _L, _D, _VP]),
         "f2bp_rk4_run": (_I, run),

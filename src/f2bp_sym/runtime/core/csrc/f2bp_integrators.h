@@ -146,7 +146,8 @@ int f2bp_dop853_set_precision(double *work, int mode);
  * atol_vec, h = initial step or 0, hmax, t_end as for DOP853), y and t carried with their
  * rounding errors (TwoSum), dense output of degree <= 7 from midpoint derivatives (no extra
  * evaluations; built only for steps that contain an output time; when its error estimate is
- * above the tolerance such a step is shortened or ends on the output time).  Work:
+ * above the tolerance such a step is shortened or ends on the output time; with the odex
+ * sequence: Hairer & Ostermann's dense output on every step instead, see below).  Work:
  * f2bp_gbs_work_size(n) doubles holding the whole integrator state between calls (results do
  * not depend on where calls end).  opt->error_mask (dop853 and gbs): the error norms (steps,
  * start-up step, gbs's dense-output estimate) run over the flagged components only, so a
@@ -160,13 +161,17 @@ int f2bp_gbs_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                  const f2bp_options *opt, f2bp_stats *stats);
 void f2bp_gbs_current(const double *work, long n, double *t, double *y);
 /* step-number sequence, set after f2bp_gbs_init and before the first run (BAD_INPUT otherwise):
- * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ..., Romberg 2, 4, 8, ... (default)
+ * harmonic 2, 4, 6, 8, ..., Bulirsch 2, 4, 6, 8, 12, 16, 24, ..., Romberg 2, 4, 8, ... (default),
+ * odex 2, 6, 10, 14, ... (n_j = 4 j - 2, odd midpoints: the Hairer-Ostermann dense output of
+ * degree 2 kc (column kc) on every step, its error estimate in the step-size control, so the
+ * steps do not depend on the output times; HNW II.9 "Dense output").
  * The harmonic sequence is cheapest per order, but its extrapolation weights amplify round-off
  * (sum |weights| = 256 for 9 rows, vs 8 for Bulirsch and 2 for Romberg): below rtol ~ 1e-15 its
  * error estimates hit that noise and the steps collapse. */
 #define F2BP_GBS_SEQ_HARMONIC 0
 #define F2BP_GBS_SEQ_BULIRSCH 1
 #define F2BP_GBS_SEQ_ROMBERG 2
+#define F2BP_GBS_SEQ_ODEX 3
 int f2bp_gbs_set_sequence(double *work, int seq);
 /* One extrapolated step T_kk (rows 1..k of sequence seq, no error control) from y with step H,
  * autonomous f; work: f2bp_gbs_step_work_size(n, k) doubles; *nfev is incremented by the
@@ -175,6 +180,12 @@ int f2bp_gbs_set_sequence(double *work, int seq);
 long f2bp_gbs_step_work_size(long n, int k);
 int f2bp_gbs_step(f2bp_rhs_fn f, const double *p, long n, const double *y, double H, int k,
                   int seq, double *work, double *yout, long *nfev);
+/* One odex-sequence step (rows 1..k, no error control) from y over H and its dense output at
+ * theta in [0, 1] (the interpolant f2bp_gbs_run builds with that sequence): for tests of the
+ * interpolant's order.  BAD_INPUT for k outside 1..10, H <= 0 or theta outside [0, 1]. */
+long f2bp_gbs_dense_step_work_size(long n, int k);
+int f2bp_gbs_dense_step(f2bp_rhs_fn f, const double *p, long n, const double *y, double H, int k,
+                        double theta, double *work, double *yout, long *nfev);
 
 /* ---- RK4: classical fixed-step Runge-Kutta.  From the time t_a where an output interval starts
  * (t0 or the previous output time) to t_eval[i] the stepper takes
