@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pickle
 import sys
 import time
 import traceback
@@ -44,6 +45,34 @@ def _json_default(o):
     return str(o)
 
 
+#: section number -> key of its results in R
+SECTION_KEYS = {"1": "rhs", "2": "integrate", "3": "derive", "4": "ensemble", "5": "orders",
+                "6": "equilibria", "7": "stm", "8": "heyoka_best", "9": "ensemble_dask"}
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + f".tmp-{os.getpid()}")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _fill_from(R: dict, previous: Path, keys: dict[str, str], ran: str) -> None:
+    """Take the sections not run now from the pickled results of an earlier run, and say so
+    in the notes (with that run's date and load averages)."""
+    old = pickle.loads(previous.read_bytes())
+    taken = [n for n, k in keys.items() if n not in ran and k in old]
+    for n in taken:
+        R[keys[n]] = old[keys[n]]
+    if taken:
+        R["notes"].append(
+            f"sections {', '.join(taken)} are from an earlier run of this script on "
+            f"{old.get('date')} (load averages {old.get('load_start')} at its start, "
+            f"{old.get('load_end')} at its end; its notes: "
+            f"{'; '.join(old.get('notes', [])) or 'none'}); "
+            f"sections {', '.join(n for n in keys if n in ran)} from this run. Every table's "
+            "ratios are from the one run that measured it.")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -58,6 +87,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-native", action="store_true",
                     help="skip the -march=native diagnostic build of the C RHS")
     ap.add_argument("--sections", default="123456789", help="which sections to run, e.g. 12")
+    ap.add_argument("--keep", type=Path, default=None,
+                    help="after each section, save the results so far to this file (pickle)")
+    ap.add_argument("--previous", type=Path, default=None,
+                    help="a --keep file of an earlier run: the sections not run now are taken "
+                         "from it (each table keeps the ratios of the run that measured it; "
+                         "the report names which sections came from which run)")
     a = ap.parse_args(argv)
 
     t_start = time.perf_counter()
@@ -85,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
             tb = traceback.format_exc()
             bc.log(f"section {label} FAILED:\n{tb}")
             R["notes"].append(f"section {label} failed: {tb.strip().splitlines()[-1]}")
+        if a.keep is not None:
+            _atomic_write_bytes(a.keep, pickle.dumps(R))
 
     import bench_derive
     import bench_ensemble
@@ -168,6 +205,10 @@ def main(argv: list[str] | None = None) -> int:
 
     R["load_end"] = bc.load_average()
     R["total_s"] = time.perf_counter() - t_start
+    if a.keep is not None:
+        _atomic_write_bytes(a.keep, pickle.dumps(R))
+    if a.previous is not None:
+        _fill_from(R, a.previous, SECTION_KEYS, a.sections)
     import bench_report
 
     text = bench_report.render(R)
