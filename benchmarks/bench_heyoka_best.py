@@ -210,6 +210,7 @@ class F2bpRun:
     """f2bp ``simulate`` on S's grid at rtol = atol = tol."""
 
     def __init__(self, S: dict[str, Any], method: str, tol: float) -> None:
+        # "gbs-odex": gbs with the odex sequence (dense output in the step control)
         self.S, self.method, self.tol = S, method, tol
         self.label = f"f2bp {method} rtol=atol={tol:g}"
 
@@ -217,8 +218,10 @@ class F2bpRun:
         import f2bp_sym
 
         S = self.S
-        return f2bp_sym.simulate(S["z0"], S["params"], S["t_eval"], method=self.method,
-                                 rtol=self.tol, atol=self.tol)
+        method, _, seq = self.method.partition("-")
+        extra = {"sequence": seq} if seq else {}
+        return f2bp_sym.simulate(S["z0"], S["params"], S["t_eval"], method=method,
+                                 rtol=self.tol, atol=self.tol, **extra)
 
     def row(self, sol, wall: float) -> dict[str, Any]:
         return {"method": f"f2bp {self.method}", "label": self.label, "tol": self.tol,
@@ -299,9 +302,10 @@ def integrate(hy, setups: list[dict[str, Any]], quick: bool,
             runs[S["label"]].append(HeyokaRun(S, ta, tol, build))
     out["waited_s"] = wait_for(wait, "rc=")
     sweeps = {"dop853": [1e-14, 1e-15, 1e-16, 3e-17],
-              "gbs": [1e-11, 1e-12, 1e-13, 1e-14]}
+              "gbs": [1e-11, 1e-12, 1e-13, 1e-14],
+              "gbs-odex": [1e-13, 1e-14, 1e-15]}
     if quick:
-        sweeps = {"dop853": [1e-15], "gbs": [1e-13]}
+        sweeps = {"dop853": [1e-15], "gbs": [1e-13], "gbs-odex": [1e-14]}
     for S in setups:
         for method, tols in sweeps.items():
             runs[S["label"]] += [F2bpRun(S, method, tol) for tol in tols]
