@@ -427,6 +427,484 @@ void f2bp_o3_rhs_batch(long n, const double *restrict z, const double *restrict 
 }
 
 /*
+ * f2bp_o3_rhs_vec: f2bp_o3_rhs for n states (n x NIN in, n x NOUT out, row-major, as
+ * f2bp_o3_rhs_batch), vectorised across states (structure of arrays).
+ * Blocks of F2BP_O3_RHS_VEC_BLOCK states are transposed into component-major arrays on the stack, the
+ * program of f2bp_o3_rhs runs over the block in a loop the compiler vectorises (every lane
+ * does the operations of f2bp_o3_rhs in the same order: the results are those of
+ * f2bp_o3_rhs bit for bit; no contraction to fused multiply-adds, none is available to the
+ * AVX2 instance), and the outputs are transposed back; a partial last block is padded with
+ * copies of one of its states. sqrt vectorises only when math functions need not set errno
+ * (-fno-math-errno; without it the loop stays scalar, with the same results).
+ * f2bp_o3_rhs_vec calls the AVX2 instance when the CPU has AVX2 (GCC and Clang on x86),
+ * else f2bp_o3_rhs_vec_baseline (the instruction set of the compiler flags);
+ * f2bp_o3_rhs_vec_isa() says which: 2 for AVX2, 0 for the baseline.
+ */
+#if defined(__GNUC__)
+#define F2BP_O3_VEC_INLINE static inline __attribute__((always_inline))
+#else
+#define F2BP_O3_VEC_INLINE static
+#endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define F2BP_O3_VEC_X86 1
+#endif
+
+/* one block: z is NIN x F2BP_O3_RHS_VEC_BLOCK, out is NOUT x F2BP_O3_RHS_VEC_BLOCK (component-major) */
+F2BP_O3_VEC_INLINE void f2bp_o3_rhs_vec_block(const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    int k;
+    const double G = p[0];
+    const double m1 = p[1];
+    const double m2 = p[2];
+    const double I1_00 = p[3];
+    const double I1_01 = p[4];
+    const double I1_02 = p[5];
+    const double I1_11 = p[7];
+    const double I1_12 = p[8];
+    const double I1_22 = p[11];
+    const double I2_00 = p[12];
+    const double I2_01 = p[13];
+    const double I2_02 = p[14];
+    const double I2_11 = p[16];
+    const double I2_12 = p[17];
+    const double I2_22 = p[20];
+    const double K1_00 = p[21];
+    const double K1_01 = p[22];
+    const double K1_02 = p[23];
+    const double K1_11 = p[25];
+    const double K1_12 = p[26];
+    const double K1_22 = p[29];
+    const double K2_00 = p[30];
+    const double K2_01 = p[31];
+    const double K2_02 = p[32];
+    const double K2_11 = p[34];
+    const double K2_12 = p[35];
+    const double K2_22 = p[38];
+    const double T1_300 = p[39];
+    const double T1_210 = p[40];
+    const double T1_201 = p[41];
+    const double T1_120 = p[42];
+    const double T1_111 = p[43];
+    const double T1_102 = p[44];
+    const double T1_030 = p[45];
+    const double T1_021 = p[46];
+    const double T1_012 = p[47];
+    const double T1_003 = p[48];
+    const double T2_300 = p[49];
+    const double T2_210 = p[50];
+    const double T2_201 = p[51];
+    const double T2_120 = p[52];
+    const double T2_111 = p[53];
+    const double T2_102 = p[54];
+    const double T2_030 = p[55];
+    const double T2_021 = p[56];
+    const double T2_012 = p[57];
+    const double T2_003 = p[58];
+    for (k = 0; k < F2BP_O3_RHS_VEC_BLOCK; ++k) {
+        const double R_00 = z[0 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_01 = z[1 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_02 = z[2 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_10 = z[3 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_11 = z[4 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_12 = z[5 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_20 = z[6 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_21 = z[7 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double R_22 = z[8 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Pi1_x = z[9 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Pi1_y = z[10 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Pi1_z = z[11 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Pi2_x = z[12 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Pi2_y = z[13 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Pi2_z = z[14 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Gamma_x = z[15 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Gamma_y = z[16 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double Gamma_z = z[17 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double P_x = z[18 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double P_y = z[19 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double P_z = z[20 * F2BP_O3_RHS_VEC_BLOCK + k];
+        const double rsq = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z;
+        const double rinv = 1.0/sqrt(rsq);
+        const double rinv2 = rinv*rinv;
+        const double x0 = (1.0/4.0)*I1_00;
+        const double x1 = (1.0/4.0)*I1_11;
+        const double x2 = (1.0/4.0)*I1_22;
+        const double t1_2_0_0 = -x0 + x1 + x2;
+        const double x3 = rinv*rinv2;
+        const double dr_1_0_0 = -Gamma_x*x3;
+        const double x4 = 3.0*Gamma_x;
+        const double dr_2_0_0 = -rinv2*(dr_1_0_0*x4 + rinv);
+        const double t1_1_1_0 = -I1_01;
+        const double dr_0_1_0 = -Gamma_y*x3;
+        const double x5 = 2.0*dr_1_0_0;
+        const double dr_1_1_0 = -rinv2*(Gamma_x*dr_0_1_0 + Gamma_y*x5);
+        const double t1_1_0_1 = -I1_02;
+        const double dr_0_0_1 = -Gamma_z*x3;
+        const double dr_1_0_1 = -rinv2*(Gamma_x*dr_0_0_1 + Gamma_z*x5);
+        const double t1_0_2_0 = x0 - x1 + x2;
+        const double x6 = 3.0*Gamma_y;
+        const double dr_0_2_0 = -rinv2*(dr_0_1_0*x6 + rinv);
+        const double t1_0_1_1 = -I1_12;
+        const double x7 = 2.0*dr_0_1_0;
+        const double dr_0_1_1 = -rinv2*(Gamma_y*dr_0_0_1 + Gamma_z*x7);
+        const double t1_0_0_2 = x0 + x1 - x2;
+        const double dr_0_0_2 = -rinv2*(3.0*Gamma_z*dr_0_0_1 + rinv);
+        const double t1_3_0_0 = -(1.0/6.0)*T1_300;
+        const double x8 = 5.0*Gamma_x;
+        const double dr_3_0_0 = -rinv2*(4.0*dr_1_0_0 + dr_2_0_0*x8);
+        const double t1_2_1_0 = -(1.0/2.0)*T1_210;
+        const double x9 = 2.0*dr_2_0_0;
+        const double dr_2_1_0 = -rinv2*(Gamma_y*x9 + dr_0_1_0 + dr_1_1_0*x4);
+        const double t1_2_0_1 = -(1.0/2.0)*T1_201;
+        const double dr_2_0_1 = -rinv2*(Gamma_z*x9 + dr_0_0_1 + dr_1_0_1*x4);
+        const double t1_1_2_0 = -(1.0/2.0)*T1_120;
+        const double x10 = 4.0*dr_1_1_0;
+        const double dr_1_2_0 = -rinv2*(Gamma_x*dr_0_2_0 + Gamma_y*x10 + x5);
+        const double t1_1_1_1 = -T1_111;
+        const double x11 = 2.0*dr_1_0_1;
+        const double x12 = 2.0*dr_1_1_0;
+        const double dr_1_1_1 = -rinv2*(Gamma_x*dr_0_1_1 + Gamma_y*x11 + Gamma_z*x12);
+        const double t1_1_0_2 = -(1.0/2.0)*T1_102;
+        const double x13 = 4.0*dr_1_0_1;
+        const double dr_1_0_2 = -rinv2*(Gamma_x*dr_0_0_2 + Gamma_z*x13 + x5);
+        const double t1_0_3_0 = -(1.0/6.0)*T1_030;
+        const double x14 = 5.0*Gamma_y;
+        const double dr_0_3_0 = -rinv2*(4.0*dr_0_1_0 + dr_0_2_0*x14);
+        const double t1_0_2_1 = -(1.0/2.0)*T1_021;
+        const double x15 = 2.0*dr_0_2_0;
+        const double dr_0_2_1 = -rinv2*(Gamma_z*x15 + dr_0_0_1 + dr_0_1_1*x6);
+        const double t1_0_1_2 = -(1.0/2.0)*T1_012;
+        const double x16 = 4.0*dr_0_1_1;
+        const double dr_0_1_2 = -rinv2*(Gamma_y*dr_0_0_2 + Gamma_z*x16 + x7);
+        const double t1_0_0_3 = -(1.0/6.0)*T1_003;
+        const double dr_0_0_3 = -rinv2*(5.0*Gamma_z*dr_0_0_2 + 4.0*dr_0_0_1);
+        const double x17 = (1.0/2.0)*I2_00;
+        const double x18 = (1.0/2.0)*I2_11;
+        const double x19 = (1.0/2.0)*I2_22;
+        const double x20 = -x17 + x18 + x19;
+        const double mr_1_0_0_1_0_0 = -I2_01*R_01 - I2_02*R_02 + R_00*x20;
+        const double x21 = x17 - x18 + x19;
+        const double mr_1_0_0_0_1_0 = -I2_01*R_00 - I2_12*R_02 + R_01*x21;
+        const double x22 = x17 + x18 - x19;
+        const double mr_1_0_0_0_0_1 = -I2_02*R_00 - I2_12*R_01 + R_02*x22;
+        const double mr_2_0_0_0_0_0 = R_00*mr_1_0_0_1_0_0 + R_01*mr_1_0_0_0_1_0 + R_02*mr_1_0_0_0_0_1;
+        const double ef_2_0_0_0_0_0 = dr_2_0_0*m1;
+        const double mr_0_1_0_1_0_0 = -I2_01*R_11 - I2_02*R_12 + R_10*x20;
+        const double mr_0_1_0_0_1_0 = -I2_01*R_10 - I2_12*R_12 + R_11*x21;
+        const double mr_0_1_0_0_0_1 = -I2_02*R_10 - I2_12*R_11 + R_12*x22;
+        const double mr_1_1_0_0_0_0 = R_00*mr_0_1_0_1_0_0 + R_01*mr_0_1_0_0_1_0 + R_02*mr_0_1_0_0_0_1;
+        const double ef_1_1_0_0_0_0 = dr_1_1_0*m1;
+        const double mr_0_0_1_1_0_0 = -I2_01*R_21 - I2_02*R_22 + R_20*x20;
+        const double mr_0_0_1_0_1_0 = -I2_01*R_20 - I2_12*R_22 + R_21*x21;
+        const double mr_0_0_1_0_0_1 = -I2_02*R_20 - I2_12*R_21 + R_22*x22;
+        const double mr_1_0_1_0_0_0 = R_00*mr_0_0_1_1_0_0 + R_01*mr_0_0_1_0_1_0 + R_02*mr_0_0_1_0_0_1;
+        const double ef_1_0_1_0_0_0 = dr_1_0_1*m1;
+        const double mr_0_2_0_0_0_0 = R_10*mr_0_1_0_1_0_0 + R_11*mr_0_1_0_0_1_0 + R_12*mr_0_1_0_0_0_1;
+        const double ef_0_2_0_0_0_0 = dr_0_2_0*m1;
+        const double mr_0_1_1_0_0_0 = R_10*mr_0_0_1_1_0_0 + R_11*mr_0_0_1_0_1_0 + R_12*mr_0_0_1_0_0_1;
+        const double ef_0_1_1_0_0_0 = dr_0_1_1*m1;
+        const double mr_0_0_2_0_0_0 = R_20*mr_0_0_1_1_0_0 + R_21*mr_0_0_1_0_1_0 + R_22*mr_0_0_1_0_0_1;
+        const double ef_0_0_2_0_0_0 = dr_0_0_2*m1;
+        const double mr_1_0_0_2_0_0 = R_00*T2_300 + R_01*T2_210 + R_02*T2_201;
+        const double mr_1_0_0_1_1_0 = R_00*T2_210 + R_01*T2_120 + R_02*T2_111;
+        const double mr_1_0_0_1_0_1 = R_00*T2_201 + R_01*T2_111 + R_02*T2_102;
+        const double mr_2_0_0_1_0_0 = R_00*mr_1_0_0_2_0_0 + R_01*mr_1_0_0_1_1_0 + R_02*mr_1_0_0_1_0_1;
+        const double mr_1_0_0_0_2_0 = R_00*T2_120 + R_01*T2_030 + R_02*T2_021;
+        const double mr_1_0_0_0_1_1 = R_00*T2_111 + R_01*T2_021 + R_02*T2_012;
+        const double mr_2_0_0_0_1_0 = R_00*mr_1_0_0_1_1_0 + R_01*mr_1_0_0_0_2_0 + R_02*mr_1_0_0_0_1_1;
+        const double mr_1_0_0_0_0_2 = R_00*T2_102 + R_01*T2_012 + R_02*T2_003;
+        const double mr_2_0_0_0_0_1 = R_00*mr_1_0_0_1_0_1 + R_01*mr_1_0_0_0_1_1 + R_02*mr_1_0_0_0_0_2;
+        const double mr_3_0_0_0_0_0 = R_00*mr_2_0_0_1_0_0 + R_01*mr_2_0_0_0_1_0 + R_02*mr_2_0_0_0_0_1;
+        const double x23 = dr_3_0_0*m1;
+        const double ef_3_0_0_0_0_0 = x23;
+        const double mr_0_1_0_2_0_0 = R_10*T2_300 + R_11*T2_210 + R_12*T2_201;
+        const double mr_0_1_0_1_1_0 = R_10*T2_210 + R_11*T2_120 + R_12*T2_111;
+        const double mr_0_1_0_1_0_1 = R_10*T2_201 + R_11*T2_111 + R_12*T2_102;
+        const double mr_1_1_0_1_0_0 = R_00*mr_0_1_0_2_0_0 + R_01*mr_0_1_0_1_1_0 + R_02*mr_0_1_0_1_0_1;
+        const double mr_0_1_0_0_2_0 = R_10*T2_120 + R_11*T2_030 + R_12*T2_021;
+        const double mr_0_1_0_0_1_1 = R_10*T2_111 + R_11*T2_021 + R_12*T2_012;
+        const double mr_1_1_0_0_1_0 = R_00*mr_0_1_0_1_1_0 + R_01*mr_0_1_0_0_2_0 + R_02*mr_0_1_0_0_1_1;
+        const double mr_0_1_0_0_0_2 = R_10*T2_102 + R_11*T2_012 + R_12*T2_003;
+        const double mr_1_1_0_0_0_1 = R_00*mr_0_1_0_1_0_1 + R_01*mr_0_1_0_0_1_1 + R_02*mr_0_1_0_0_0_2;
+        const double mr_2_1_0_0_0_0 = R_00*mr_1_1_0_1_0_0 + R_01*mr_1_1_0_0_1_0 + R_02*mr_1_1_0_0_0_1;
+        const double x24 = dr_2_1_0*m1;
+        const double ef_2_1_0_0_0_0 = x24;
+        const double mr_0_0_1_2_0_0 = R_20*T2_300 + R_21*T2_210 + R_22*T2_201;
+        const double mr_0_0_1_1_1_0 = R_20*T2_210 + R_21*T2_120 + R_22*T2_111;
+        const double mr_0_0_1_1_0_1 = R_20*T2_201 + R_21*T2_111 + R_22*T2_102;
+        const double mr_1_0_1_1_0_0 = R_00*mr_0_0_1_2_0_0 + R_01*mr_0_0_1_1_1_0 + R_02*mr_0_0_1_1_0_1;
+        const double mr_0_0_1_0_2_0 = R_20*T2_120 + R_21*T2_030 + R_22*T2_021;
+        const double mr_0_0_1_0_1_1 = R_20*T2_111 + R_21*T2_021 + R_22*T2_012;
+        const double mr_1_0_1_0_1_0 = R_00*mr_0_0_1_1_1_0 + R_01*mr_0_0_1_0_2_0 + R_02*mr_0_0_1_0_1_1;
+        const double mr_0_0_1_0_0_2 = R_20*T2_102 + R_21*T2_012 + R_22*T2_003;
+        const double mr_1_0_1_0_0_1 = R_00*mr_0_0_1_1_0_1 + R_01*mr_0_0_1_0_1_1 + R_02*mr_0_0_1_0_0_2;
+        const double mr_2_0_1_0_0_0 = R_00*mr_1_0_1_1_0_0 + R_01*mr_1_0_1_0_1_0 + R_02*mr_1_0_1_0_0_1;
+        const double x25 = dr_2_0_1*m1;
+        const double ef_2_0_1_0_0_0 = x25;
+        const double mr_0_2_0_1_0_0 = R_10*mr_0_1_0_2_0_0 + R_11*mr_0_1_0_1_1_0 + R_12*mr_0_1_0_1_0_1;
+        const double mr_0_2_0_0_1_0 = R_10*mr_0_1_0_1_1_0 + R_11*mr_0_1_0_0_2_0 + R_12*mr_0_1_0_0_1_1;
+        const double mr_0_2_0_0_0_1 = R_10*mr_0_1_0_1_0_1 + R_11*mr_0_1_0_0_1_1 + R_12*mr_0_1_0_0_0_2;
+        const double mr_1_2_0_0_0_0 = R_00*mr_0_2_0_1_0_0 + R_01*mr_0_2_0_0_1_0 + R_02*mr_0_2_0_0_0_1;
+        const double x26 = dr_1_2_0*m1;
+        const double ef_1_2_0_0_0_0 = x26;
+        const double mr_0_1_1_1_0_0 = R_10*mr_0_0_1_2_0_0 + R_11*mr_0_0_1_1_1_0 + R_12*mr_0_0_1_1_0_1;
+        const double mr_0_1_1_0_1_0 = R_10*mr_0_0_1_1_1_0 + R_11*mr_0_0_1_0_2_0 + R_12*mr_0_0_1_0_1_1;
+        const double mr_0_1_1_0_0_1 = R_10*mr_0_0_1_1_0_1 + R_11*mr_0_0_1_0_1_1 + R_12*mr_0_0_1_0_0_2;
+        const double mr_1_1_1_0_0_0 = R_00*mr_0_1_1_1_0_0 + R_01*mr_0_1_1_0_1_0 + R_02*mr_0_1_1_0_0_1;
+        const double x27 = dr_1_1_1*m1;
+        const double ef_1_1_1_0_0_0 = x27;
+        const double mr_0_0_2_1_0_0 = R_20*mr_0_0_1_2_0_0 + R_21*mr_0_0_1_1_1_0 + R_22*mr_0_0_1_1_0_1;
+        const double mr_0_0_2_0_1_0 = R_20*mr_0_0_1_1_1_0 + R_21*mr_0_0_1_0_2_0 + R_22*mr_0_0_1_0_1_1;
+        const double mr_0_0_2_0_0_1 = R_20*mr_0_0_1_1_0_1 + R_21*mr_0_0_1_0_1_1 + R_22*mr_0_0_1_0_0_2;
+        const double mr_1_0_2_0_0_0 = R_00*mr_0_0_2_1_0_0 + R_01*mr_0_0_2_0_1_0 + R_02*mr_0_0_2_0_0_1;
+        const double x28 = dr_1_0_2*m1;
+        const double ef_1_0_2_0_0_0 = x28;
+        const double mr_0_3_0_0_0_0 = R_10*mr_0_2_0_1_0_0 + R_11*mr_0_2_0_0_1_0 + R_12*mr_0_2_0_0_0_1;
+        const double x29 = dr_0_3_0*m1;
+        const double ef_0_3_0_0_0_0 = x29;
+        const double mr_0_2_1_0_0_0 = R_10*mr_0_1_1_1_0_0 + R_11*mr_0_1_1_0_1_0 + R_12*mr_0_1_1_0_0_1;
+        const double x30 = dr_0_2_1*m1;
+        const double ef_0_2_1_0_0_0 = x30;
+        const double mr_0_1_2_0_0_0 = R_10*mr_0_0_2_1_0_0 + R_11*mr_0_0_2_0_1_0 + R_12*mr_0_0_2_0_0_1;
+        const double x31 = dr_0_1_2*m1;
+        const double ef_0_1_2_0_0_0 = x31;
+        const double mr_0_0_3_0_0_0 = R_20*mr_0_0_2_1_0_0 + R_21*mr_0_0_2_0_1_0 + R_22*mr_0_0_2_0_0_1;
+        const double x32 = dr_0_0_3*m1;
+        const double ef_0_0_3_0_0_0 = x32;
+        const double x33 = (1.0/2.0)*ef_1_0_2_0_0_0;
+        const double x34 = (1.0/2.0)*ef_1_2_0_0_0_0;
+        const double x35 = (1.0/2.0)*ef_3_0_0_0_0_0;
+        const double Vz_0 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_1_0_0 + ef_1_1_0_0_0_0*mr_0_1_0_1_0_0 + ef_1_1_1_0_0_0*mr_0_1_1_1_0_0 + ef_2_0_0_0_0_0*mr_1_0_0_1_0_0 + ef_2_0_1_0_0_0*mr_1_0_1_1_0_0 + ef_2_1_0_0_0_0*mr_1_1_0_1_0_0 + mr_0_0_2_1_0_0*x33 + mr_0_2_0_1_0_0*x34 + mr_2_0_0_1_0_0*x35);
+        const double Vz_1 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_1_0 + ef_1_1_0_0_0_0*mr_0_1_0_0_1_0 + ef_1_1_1_0_0_0*mr_0_1_1_0_1_0 + ef_2_0_0_0_0_0*mr_1_0_0_0_1_0 + ef_2_0_1_0_0_0*mr_1_0_1_0_1_0 + ef_2_1_0_0_0_0*mr_1_1_0_0_1_0 + mr_0_0_2_0_1_0*x33 + mr_0_2_0_0_1_0*x34 + mr_2_0_0_0_1_0*x35);
+        const double Vz_2 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_0_1 + ef_1_1_0_0_0_0*mr_0_1_0_0_0_1 + ef_1_1_1_0_0_0*mr_0_1_1_0_0_1 + ef_2_0_0_0_0_0*mr_1_0_0_0_0_1 + ef_2_0_1_0_0_0*mr_1_0_1_0_0_1 + ef_2_1_0_0_0_0*mr_1_1_0_0_0_1 + mr_0_0_2_0_0_1*x33 + mr_0_2_0_0_0_1*x34 + mr_2_0_0_0_0_1*x35);
+        const double x36 = (1.0/2.0)*ef_0_1_2_0_0_0;
+        const double x37 = (1.0/2.0)*ef_0_3_0_0_0_0;
+        const double x38 = (1.0/2.0)*ef_2_1_0_0_0_0;
+        const double Vz_3 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_1_0_0 + ef_0_2_0_0_0_0*mr_0_1_0_1_0_0 + ef_0_2_1_0_0_0*mr_0_1_1_1_0_0 + ef_1_1_0_0_0_0*mr_1_0_0_1_0_0 + ef_1_1_1_0_0_0*mr_1_0_1_1_0_0 + ef_1_2_0_0_0_0*mr_1_1_0_1_0_0 + mr_0_0_2_1_0_0*x36 + mr_0_2_0_1_0_0*x37 + mr_2_0_0_1_0_0*x38);
+        const double Vz_4 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_1_0 + ef_0_2_0_0_0_0*mr_0_1_0_0_1_0 + ef_0_2_1_0_0_0*mr_0_1_1_0_1_0 + ef_1_1_0_0_0_0*mr_1_0_0_0_1_0 + ef_1_1_1_0_0_0*mr_1_0_1_0_1_0 + ef_1_2_0_0_0_0*mr_1_1_0_0_1_0 + mr_0_0_2_0_1_0*x36 + mr_0_2_0_0_1_0*x37 + mr_2_0_0_0_1_0*x38);
+        const double Vz_5 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_0_1 + ef_0_2_0_0_0_0*mr_0_1_0_0_0_1 + ef_0_2_1_0_0_0*mr_0_1_1_0_0_1 + ef_1_1_0_0_0_0*mr_1_0_0_0_0_1 + ef_1_1_1_0_0_0*mr_1_0_1_0_0_1 + ef_1_2_0_0_0_0*mr_1_1_0_0_0_1 + mr_0_0_2_0_0_1*x36 + mr_0_2_0_0_0_1*x37 + mr_2_0_0_0_0_1*x38);
+        const double x39 = (1.0/2.0)*ef_0_0_3_0_0_0;
+        const double x40 = (1.0/2.0)*ef_0_2_1_0_0_0;
+        const double x41 = (1.0/2.0)*ef_2_0_1_0_0_0;
+        const double Vz_6 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_1_0_0 + ef_0_1_1_0_0_0*mr_0_1_0_1_0_0 + ef_0_1_2_0_0_0*mr_0_1_1_1_0_0 + ef_1_0_1_0_0_0*mr_1_0_0_1_0_0 + ef_1_0_2_0_0_0*mr_1_0_1_1_0_0 + ef_1_1_1_0_0_0*mr_1_1_0_1_0_0 + mr_0_0_2_1_0_0*x39 + mr_0_2_0_1_0_0*x40 + mr_2_0_0_1_0_0*x41);
+        const double Vz_7 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_1_0 + ef_0_1_1_0_0_0*mr_0_1_0_0_1_0 + ef_0_1_2_0_0_0*mr_0_1_1_0_1_0 + ef_1_0_1_0_0_0*mr_1_0_0_0_1_0 + ef_1_0_2_0_0_0*mr_1_0_1_0_1_0 + ef_1_1_1_0_0_0*mr_1_1_0_0_1_0 + mr_0_0_2_0_1_0*x39 + mr_0_2_0_0_1_0*x40 + mr_2_0_0_0_1_0*x41);
+        const double Vz_8 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_0_1 + ef_0_1_1_0_0_0*mr_0_1_0_0_0_1 + ef_0_1_2_0_0_0*mr_0_1_1_0_0_1 + ef_1_0_1_0_0_0*mr_1_0_0_0_0_1 + ef_1_0_2_0_0_0*mr_1_0_1_0_0_1 + ef_1_1_1_0_0_0*mr_1_1_0_0_0_1 + mr_0_0_2_0_0_1*x39 + mr_0_2_0_0_0_1*x40 + mr_2_0_0_0_0_1*x41);
+        const double dr_4_0_0 = -rinv2*(7.0*Gamma_x*dr_3_0_0 + 9.0*dr_2_0_0);
+        const double x42 = 2.0*dr_3_0_0;
+        const double dr_3_1_0 = -rinv2*(Gamma_y*x42 + dr_2_1_0*x8 + x10);
+        const double dr_3_0_1 = -rinv2*(Gamma_z*x42 + dr_2_0_1*x8 + x13);
+        const double x43 = 4.0*Gamma_y;
+        const double dr_2_2_0 = -rinv2*(dr_0_2_0 + dr_1_2_0*x4 + dr_2_1_0*x43 + x9);
+        const double x44 = 2.0*Gamma_y;
+        const double x45 = 2.0*Gamma_z;
+        const double dr_2_1_1 = -rinv2*(dr_0_1_1 + dr_1_1_1*x4 + dr_2_0_1*x44 + dr_2_1_0*x45);
+        const double x46 = 4.0*Gamma_z;
+        const double dr_2_0_2 = -rinv2*(dr_0_0_2 + dr_1_0_2*x4 + dr_2_0_1*x46 + x9);
+        const double dr_1_3_0 = -rinv2*(Gamma_x*dr_0_3_0 + 6.0*Gamma_y*dr_1_2_0 + 6.0*dr_1_1_0);
+        const double dr_1_2_1 = -rinv2*(Gamma_x*dr_0_2_1 + dr_1_1_1*x43 + dr_1_2_0*x45 + x11);
+        const double dr_1_1_2 = -rinv2*(Gamma_x*dr_0_1_2 + dr_1_0_2*x44 + dr_1_1_1*x46 + x12);
+        const double x47 = 6.0*Gamma_z;
+        const double dr_1_0_3 = -rinv2*(Gamma_x*dr_0_0_3 + 6.0*dr_1_0_1 + dr_1_0_2*x47);
+        const double ef_0_0_0_1_0_0 = dr_1_0_0*m1 + dr_1_0_2*t1_0_0_2 + dr_1_0_3*t1_0_0_3 + dr_1_1_1*t1_0_1_1 + dr_1_1_2*t1_0_1_2 + dr_1_2_0*t1_0_2_0 + dr_1_2_1*t1_0_2_1 + dr_1_3_0*t1_0_3_0 + dr_2_0_1*t1_1_0_1 + dr_2_0_2*t1_1_0_2 + dr_2_1_0*t1_1_1_0 + dr_2_1_1*t1_1_1_1 + dr_2_2_0*t1_1_2_0 + dr_3_0_0*t1_2_0_0 + dr_3_0_1*t1_2_0_1 + dr_3_1_0*t1_2_1_0 + dr_4_0_0*t1_3_0_0;
+        const double ef_2_0_0_1_0_0 = x23;
+        const double ef_1_1_0_1_0_0 = x24;
+        const double ef_1_0_1_1_0_0 = x25;
+        const double ef_0_2_0_1_0_0 = x26;
+        const double ef_0_1_1_1_0_0 = x27;
+        const double ef_0_0_2_1_0_0 = x28;
+        const double ef_3_0_0_1_0_0 = dr_4_0_0*m1;
+        const double x48 = dr_3_1_0*m1;
+        const double ef_2_1_0_1_0_0 = x48;
+        const double x49 = dr_3_0_1*m1;
+        const double ef_2_0_1_1_0_0 = x49;
+        const double x50 = dr_2_2_0*m1;
+        const double ef_1_2_0_1_0_0 = x50;
+        const double x51 = dr_2_1_1*m1;
+        const double ef_1_1_1_1_0_0 = x51;
+        const double x52 = dr_2_0_2*m1;
+        const double ef_1_0_2_1_0_0 = x52;
+        const double x53 = dr_1_3_0*m1;
+        const double ef_0_3_0_1_0_0 = x53;
+        const double x54 = dr_1_2_1*m1;
+        const double ef_0_2_1_1_0_0 = x54;
+        const double x55 = dr_1_1_2*m1;
+        const double ef_0_1_2_1_0_0 = x55;
+        const double x56 = dr_1_0_3*m1;
+        const double ef_0_0_3_1_0_0 = x56;
+        const double x57 = (1.0/2.0)*mr_0_0_2_0_0_0;
+        const double x58 = (1.0/6.0)*mr_0_0_3_0_0_0;
+        const double x59 = (1.0/2.0)*mr_0_1_2_0_0_0;
+        const double x60 = (1.0/2.0)*mr_0_2_0_0_0_0;
+        const double x61 = (1.0/2.0)*mr_0_2_1_0_0_0;
+        const double x62 = (1.0/6.0)*mr_0_3_0_0_0_0;
+        const double x63 = (1.0/2.0)*mr_1_0_2_0_0_0;
+        const double x64 = (1.0/2.0)*mr_1_2_0_0_0_0;
+        const double x65 = (1.0/2.0)*mr_2_0_0_0_0_0;
+        const double x66 = (1.0/2.0)*mr_2_0_1_0_0_0;
+        const double x67 = (1.0/2.0)*mr_2_1_0_0_0_0;
+        const double x68 = (1.0/6.0)*mr_3_0_0_0_0_0;
+        const double Vz_15 = -G*(ef_0_0_0_1_0_0*m2 + ef_0_0_2_1_0_0*x57 + ef_0_0_3_1_0_0*x58 + ef_0_1_1_1_0_0*mr_0_1_1_0_0_0 + ef_0_1_2_1_0_0*x59 + ef_0_2_0_1_0_0*x60 + ef_0_2_1_1_0_0*x61 + ef_0_3_0_1_0_0*x62 + ef_1_0_1_1_0_0*mr_1_0_1_0_0_0 + ef_1_0_2_1_0_0*x63 + ef_1_1_0_1_0_0*mr_1_1_0_0_0_0 + ef_1_1_1_1_0_0*mr_1_1_1_0_0_0 + ef_1_2_0_1_0_0*x64 + ef_2_0_0_1_0_0*x65 + ef_2_0_1_1_0_0*x66 + ef_2_1_0_1_0_0*x67 + ef_3_0_0_1_0_0*x68);
+        const double dr_0_4_0 = -rinv2*(7.0*Gamma_y*dr_0_3_0 + 9.0*dr_0_2_0);
+        const double dr_0_3_1 = -rinv2*(dr_0_2_1*x14 + dr_0_3_0*x45 + x16);
+        const double dr_0_2_2 = -rinv2*(dr_0_0_2 + dr_0_1_2*x6 + dr_0_2_1*x46 + x15);
+        const double dr_0_1_3 = -rinv2*(Gamma_y*dr_0_0_3 + 6.0*dr_0_1_1 + dr_0_1_2*x47);
+        const double ef_0_0_0_0_1_0 = dr_0_1_0*m1 + dr_0_1_2*t1_0_0_2 + dr_0_1_3*t1_0_0_3 + dr_0_2_1*t1_0_1_1 + dr_0_2_2*t1_0_1_2 + dr_0_3_0*t1_0_2_0 + dr_0_3_1*t1_0_2_1 + dr_0_4_0*t1_0_3_0 + dr_1_1_1*t1_1_0_1 + dr_1_1_2*t1_1_0_2 + dr_1_2_0*t1_1_1_0 + dr_1_2_1*t1_1_1_1 + dr_1_3_0*t1_1_2_0 + dr_2_1_0*t1_2_0_0 + dr_2_1_1*t1_2_0_1 + dr_2_2_0*t1_2_1_0 + dr_3_1_0*t1_3_0_0;
+        const double ef_2_0_0_0_1_0 = x24;
+        const double ef_1_1_0_0_1_0 = x26;
+        const double ef_1_0_1_0_1_0 = x27;
+        const double ef_0_2_0_0_1_0 = x29;
+        const double ef_0_1_1_0_1_0 = x30;
+        const double ef_0_0_2_0_1_0 = x31;
+        const double ef_3_0_0_0_1_0 = x48;
+        const double ef_2_1_0_0_1_0 = x50;
+        const double ef_2_0_1_0_1_0 = x51;
+        const double ef_1_2_0_0_1_0 = x53;
+        const double ef_1_1_1_0_1_0 = x54;
+        const double ef_1_0_2_0_1_0 = x55;
+        const double ef_0_3_0_0_1_0 = dr_0_4_0*m1;
+        const double x69 = dr_0_3_1*m1;
+        const double ef_0_2_1_0_1_0 = x69;
+        const double x70 = dr_0_2_2*m1;
+        const double ef_0_1_2_0_1_0 = x70;
+        const double x71 = dr_0_1_3*m1;
+        const double ef_0_0_3_0_1_0 = x71;
+        const double Vz_16 = -G*(ef_0_0_0_0_1_0*m2 + ef_0_0_2_0_1_0*x57 + ef_0_0_3_0_1_0*x58 + ef_0_1_1_0_1_0*mr_0_1_1_0_0_0 + ef_0_1_2_0_1_0*x59 + ef_0_2_0_0_1_0*x60 + ef_0_2_1_0_1_0*x61 + ef_0_3_0_0_1_0*x62 + ef_1_0_1_0_1_0*mr_1_0_1_0_0_0 + ef_1_0_2_0_1_0*x63 + ef_1_1_0_0_1_0*mr_1_1_0_0_0_0 + ef_1_1_1_0_1_0*mr_1_1_1_0_0_0 + ef_1_2_0_0_1_0*x64 + ef_2_0_0_0_1_0*x65 + ef_2_0_1_0_1_0*x66 + ef_2_1_0_0_1_0*x67 + ef_3_0_0_0_1_0*x68);
+        const double dr_0_0_4 = -rinv2*(7.0*Gamma_z*dr_0_0_3 + 9.0*dr_0_0_2);
+        const double ef_0_0_0_0_0_1 = dr_0_0_1*m1 + dr_0_0_3*t1_0_0_2 + dr_0_0_4*t1_0_0_3 + dr_0_1_2*t1_0_1_1 + dr_0_1_3*t1_0_1_2 + dr_0_2_1*t1_0_2_0 + dr_0_2_2*t1_0_2_1 + dr_0_3_1*t1_0_3_0 + dr_1_0_2*t1_1_0_1 + dr_1_0_3*t1_1_0_2 + dr_1_1_1*t1_1_1_0 + dr_1_1_2*t1_1_1_1 + dr_1_2_1*t1_1_2_0 + dr_2_0_1*t1_2_0_0 + dr_2_0_2*t1_2_0_1 + dr_2_1_1*t1_2_1_0 + dr_3_0_1*t1_3_0_0;
+        const double ef_2_0_0_0_0_1 = x25;
+        const double ef_1_1_0_0_0_1 = x27;
+        const double ef_1_0_1_0_0_1 = x28;
+        const double ef_0_2_0_0_0_1 = x30;
+        const double ef_0_1_1_0_0_1 = x31;
+        const double ef_0_0_2_0_0_1 = x32;
+        const double ef_3_0_0_0_0_1 = x49;
+        const double ef_2_1_0_0_0_1 = x51;
+        const double ef_2_0_1_0_0_1 = x52;
+        const double ef_1_2_0_0_0_1 = x54;
+        const double ef_1_1_1_0_0_1 = x55;
+        const double ef_1_0_2_0_0_1 = x56;
+        const double ef_0_3_0_0_0_1 = x69;
+        const double ef_0_2_1_0_0_1 = x70;
+        const double ef_0_1_2_0_0_1 = x71;
+        const double ef_0_0_3_0_0_1 = dr_0_0_4*m1;
+        const double Vz_17 = -G*(ef_0_0_0_0_0_1*m2 + ef_0_0_2_0_0_1*x57 + ef_0_0_3_0_0_1*x58 + ef_0_1_1_0_0_1*mr_0_1_1_0_0_0 + ef_0_1_2_0_0_1*x59 + ef_0_2_0_0_0_1*x60 + ef_0_2_1_0_0_1*x61 + ef_0_3_0_0_0_1*x62 + ef_1_0_1_0_0_1*mr_1_0_1_0_0_0 + ef_1_0_2_0_0_1*x63 + ef_1_1_0_0_0_1*mr_1_1_0_0_0_0 + ef_1_1_1_0_0_1*mr_1_1_1_0_0_0 + ef_1_2_0_0_0_1*x64 + ef_2_0_0_0_0_1*x65 + ef_2_0_1_0_0_1*x66 + ef_2_1_0_0_0_1*x67 + ef_3_0_0_0_0_1*x68);
+        const double Hz_0 = Vz_0;
+        const double Hz_1 = Vz_1;
+        const double Hz_2 = Vz_2;
+        const double Hz_3 = Vz_3;
+        const double Hz_4 = Vz_4;
+        const double Hz_5 = Vz_5;
+        const double Hz_6 = Vz_6;
+        const double Hz_7 = Vz_7;
+        const double Hz_8 = Vz_8;
+        const double x72 = Gamma_x*P_z;
+        const double x73 = Gamma_y*P_x;
+        const double x74 = Gamma_z*P_y;
+        const double x75 = Gamma_x*P_y;
+        const double x76 = Gamma_y*P_z;
+        const double x77 = Gamma_z*P_x;
+        const double Hz_9 = K1_00*Pi1_x + K1_00*x74 - K1_00*x76 + K1_01*Pi1_y + K1_01*x72 - K1_01*x77 + K1_02*Pi1_z + K1_02*x73 - K1_02*x75;
+        const double Hz_10 = K1_01*Pi1_x + K1_01*x74 - K1_01*x76 + K1_11*Pi1_y + K1_11*x72 - K1_11*x77 + K1_12*Pi1_z + K1_12*x73 - K1_12*x75;
+        const double Hz_11 = K1_02*Pi1_x + K1_02*x74 - K1_02*x76 + K1_12*Pi1_y + K1_12*x72 - K1_12*x77 + K1_22*Pi1_z + K1_22*x73 - K1_22*x75;
+        const double Hz_12 = K2_00*Pi2_x + K2_01*Pi2_y + K2_02*Pi2_z;
+        const double Hz_13 = K2_01*Pi2_x + K2_11*Pi2_y + K2_12*Pi2_z;
+        const double Hz_14 = K2_02*Pi2_x + K2_12*Pi2_y + K2_22*Pi2_z;
+        const double Hz_15 = Hz_10*P_z - Hz_11*P_y + Vz_15;
+        const double Hz_16 = Hz_11*P_x - Hz_9*P_z + Vz_16;
+        const double Hz_17 = -Hz_10*P_x + Hz_9*P_y + Vz_17;
+        const double x78 = 1.0/m1;
+        const double x79 = 1.0/m2;
+        const double Hz_18 = Gamma_y*Hz_11 - Gamma_z*Hz_10 + P_x*x78 + P_x*x79;
+        const double Hz_19 = -Gamma_x*Hz_11 + Gamma_z*Hz_9 + P_y*x78 + P_y*x79;
+        const double Hz_20 = Gamma_x*Hz_10 - Gamma_y*Hz_9 + P_z*x78 + P_z*x79;
+        out[0 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_10*R_20 + Hz_11*R_10 - Hz_13*R_02 + Hz_14*R_01;
+        out[1 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_10*R_21 + Hz_11*R_11 + Hz_12*R_02 - Hz_14*R_00;
+        out[2 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_10*R_22 + Hz_11*R_12 - Hz_12*R_01 + Hz_13*R_00;
+        out[3 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_11*R_00 - Hz_13*R_12 + Hz_14*R_11 + Hz_9*R_20;
+        out[4 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_11*R_01 + Hz_12*R_12 - Hz_14*R_10 + Hz_9*R_21;
+        out[5 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_11*R_02 - Hz_12*R_11 + Hz_13*R_10 + Hz_9*R_22;
+        out[6 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_10*R_00 - Hz_13*R_22 + Hz_14*R_21 - Hz_9*R_10;
+        out[7 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_10*R_01 + Hz_12*R_22 - Hz_14*R_20 - Hz_9*R_11;
+        out[8 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_10*R_02 - Hz_12*R_21 + Hz_13*R_20 - Hz_9*R_12;
+        out[9 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_10*Pi1_z + Hz_11*Pi1_y - Hz_3*R_20 - Hz_4*R_21 - Hz_5*R_22 + Hz_6*R_10 + Hz_7*R_11 + Hz_8*R_12;
+        out[10 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_0*R_20 + Hz_1*R_21 - Hz_11*Pi1_x + Hz_2*R_22 - Hz_6*R_00 - Hz_7*R_01 - Hz_8*R_02 + Hz_9*Pi1_z;
+        out[11 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_0*R_10 - Hz_1*R_11 + Hz_10*Pi1_x - Hz_2*R_12 + Hz_3*R_00 + Hz_4*R_01 + Hz_5*R_02 - Hz_9*Pi1_y;
+        out[12 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_1*R_02 - Hz_13*Pi2_z + Hz_14*Pi2_y + Hz_2*R_01 - Hz_4*R_12 + Hz_5*R_11 - Hz_7*R_22 + Hz_8*R_21;
+        out[13 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_0*R_02 + Hz_12*Pi2_z - Hz_14*Pi2_x - Hz_2*R_00 + Hz_3*R_12 - Hz_5*R_10 + Hz_6*R_22 - Hz_8*R_20;
+        out[14 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_0*R_01 + Hz_1*R_00 - Hz_12*Pi2_y + Hz_13*Pi2_x - Hz_3*R_11 + Hz_4*R_10 - Hz_6*R_21 + Hz_7*R_20;
+        out[15 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_18;
+        out[16 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_19;
+        out[17 * F2BP_O3_RHS_VEC_BLOCK + k] = Hz_20;
+        out[18 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_15;
+        out[19 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_16;
+        out[20 * F2BP_O3_RHS_VEC_BLOCK + k] = -Hz_17;
+    }
+}
+
+/* n states through blocks of F2BP_O3_RHS_VEC_BLOCK (transposed in and out) */
+F2BP_O3_VEC_INLINE void f2bp_o3_rhs_vec_run(long n, const double *restrict z,
+    const double *restrict p, double *restrict out)
+{
+    double zb[F2BP_O3_RHS_NIN * F2BP_O3_RHS_VEC_BLOCK];
+    double ob[F2BP_O3_RHS_NOUT * F2BP_O3_RHS_VEC_BLOCK];
+    long k0;
+    for (k0 = 0; k0 < n; k0 += F2BP_O3_RHS_VEC_BLOCK) {
+        const long m = n - k0 < F2BP_O3_RHS_VEC_BLOCK ? n - k0 : F2BP_O3_RHS_VEC_BLOCK;
+        long k;
+        int i;
+        for (k = 0; k < F2BP_O3_RHS_VEC_BLOCK; ++k) {
+            const double *restrict zk = z + (k0 + (k < m ? k : 0)) * F2BP_O3_RHS_NIN;
+            for (i = 0; i < F2BP_O3_RHS_NIN; ++i) {
+                zb[i * F2BP_O3_RHS_VEC_BLOCK + k] = zk[i];
+            }
+        }
+        f2bp_o3_rhs_vec_block(zb, p, ob);
+        for (k = 0; k < m; ++k) {
+            double *restrict ok = out + (k0 + k) * F2BP_O3_RHS_NOUT;
+            for (i = 0; i < F2BP_O3_RHS_NOUT; ++i) {
+                ok[i] = ob[i * F2BP_O3_RHS_VEC_BLOCK + k];
+            }
+        }
+    }
+}
+
+#ifdef F2BP_O3_VEC_X86
+__attribute__((target("avx2")))
+static void f2bp_o3_rhs_vec_avx2(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o3_rhs_vec_run(n, z, p, out);
+}
+#endif
+
+void f2bp_o3_rhs_vec_baseline(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o3_rhs_vec_run(n, z, p, out);
+}
+
+int f2bp_o3_rhs_vec_isa(void)
+{
+#ifdef F2BP_O3_VEC_X86
+    return __builtin_cpu_supports("avx2") ? 2 : 0;
+#else
+    return 0;
+#endif
+}
+
+void f2bp_o3_rhs_vec(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+#ifdef F2BP_O3_VEC_X86
+    if (__builtin_cpu_supports("avx2")) {
+        f2bp_o3_rhs_vec_avx2(n, z, p, out);
+        return;
+    }
+#endif
+    f2bp_o3_rhs_vec_baseline(n, z, p, out);
+}
+
+/*
  * f2bp_o3_jacobian: out[i*21 + j] = d zdot_i / d z_j (441 outputs)
  * operations: 4146 (2203 mul, 1120 add, 537 sub, 227 neg, 51 div, 8 pow)
  */

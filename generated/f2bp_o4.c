@@ -751,6 +751,797 @@ void f2bp_o4_rhs_batch(long n, const double *restrict z, const double *restrict 
 }
 
 /*
+ * f2bp_o4_rhs_vec: f2bp_o4_rhs for n states (n x NIN in, n x NOUT out, row-major, as
+ * f2bp_o4_rhs_batch), vectorised across states (structure of arrays).
+ * Blocks of F2BP_O4_RHS_VEC_BLOCK states are transposed into component-major arrays on the stack, the
+ * program of f2bp_o4_rhs runs over the block in a loop the compiler vectorises (every lane
+ * does the operations of f2bp_o4_rhs in the same order: the results are those of
+ * f2bp_o4_rhs bit for bit; no contraction to fused multiply-adds, none is available to the
+ * AVX2 instance), and the outputs are transposed back; a partial last block is padded with
+ * copies of one of its states. sqrt vectorises only when math functions need not set errno
+ * (-fno-math-errno; without it the loop stays scalar, with the same results).
+ * f2bp_o4_rhs_vec calls the AVX2 instance when the CPU has AVX2 (GCC and Clang on x86),
+ * else f2bp_o4_rhs_vec_baseline (the instruction set of the compiler flags);
+ * f2bp_o4_rhs_vec_isa() says which: 2 for AVX2, 0 for the baseline.
+ */
+#if defined(__GNUC__)
+#define F2BP_O4_VEC_INLINE static inline __attribute__((always_inline))
+#else
+#define F2BP_O4_VEC_INLINE static
+#endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define F2BP_O4_VEC_X86 1
+#endif
+
+/* one block: z is NIN x F2BP_O4_RHS_VEC_BLOCK, out is NOUT x F2BP_O4_RHS_VEC_BLOCK (component-major) */
+F2BP_O4_VEC_INLINE void f2bp_o4_rhs_vec_block(const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    int k;
+    const double G = p[0];
+    const double m1 = p[1];
+    const double m2 = p[2];
+    const double I1_00 = p[3];
+    const double I1_01 = p[4];
+    const double I1_02 = p[5];
+    const double I1_11 = p[7];
+    const double I1_12 = p[8];
+    const double I1_22 = p[11];
+    const double I2_00 = p[12];
+    const double I2_01 = p[13];
+    const double I2_02 = p[14];
+    const double I2_11 = p[16];
+    const double I2_12 = p[17];
+    const double I2_22 = p[20];
+    const double K1_00 = p[21];
+    const double K1_01 = p[22];
+    const double K1_02 = p[23];
+    const double K1_11 = p[25];
+    const double K1_12 = p[26];
+    const double K1_22 = p[29];
+    const double K2_00 = p[30];
+    const double K2_01 = p[31];
+    const double K2_02 = p[32];
+    const double K2_11 = p[34];
+    const double K2_12 = p[35];
+    const double K2_22 = p[38];
+    const double T1_300 = p[39];
+    const double T1_210 = p[40];
+    const double T1_201 = p[41];
+    const double T1_120 = p[42];
+    const double T1_111 = p[43];
+    const double T1_102 = p[44];
+    const double T1_030 = p[45];
+    const double T1_021 = p[46];
+    const double T1_012 = p[47];
+    const double T1_003 = p[48];
+    const double T1_400 = p[49];
+    const double T1_310 = p[50];
+    const double T1_301 = p[51];
+    const double T1_220 = p[52];
+    const double T1_211 = p[53];
+    const double T1_202 = p[54];
+    const double T1_130 = p[55];
+    const double T1_121 = p[56];
+    const double T1_112 = p[57];
+    const double T1_103 = p[58];
+    const double T1_040 = p[59];
+    const double T1_031 = p[60];
+    const double T1_022 = p[61];
+    const double T1_013 = p[62];
+    const double T1_004 = p[63];
+    const double T2_300 = p[64];
+    const double T2_210 = p[65];
+    const double T2_201 = p[66];
+    const double T2_120 = p[67];
+    const double T2_111 = p[68];
+    const double T2_102 = p[69];
+    const double T2_030 = p[70];
+    const double T2_021 = p[71];
+    const double T2_012 = p[72];
+    const double T2_003 = p[73];
+    const double T2_400 = p[74];
+    const double T2_310 = p[75];
+    const double T2_301 = p[76];
+    const double T2_220 = p[77];
+    const double T2_211 = p[78];
+    const double T2_202 = p[79];
+    const double T2_130 = p[80];
+    const double T2_121 = p[81];
+    const double T2_112 = p[82];
+    const double T2_103 = p[83];
+    const double T2_040 = p[84];
+    const double T2_031 = p[85];
+    const double T2_022 = p[86];
+    const double T2_013 = p[87];
+    const double T2_004 = p[88];
+    for (k = 0; k < F2BP_O4_RHS_VEC_BLOCK; ++k) {
+        const double R_00 = z[0 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_01 = z[1 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_02 = z[2 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_10 = z[3 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_11 = z[4 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_12 = z[5 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_20 = z[6 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_21 = z[7 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double R_22 = z[8 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Pi1_x = z[9 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Pi1_y = z[10 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Pi1_z = z[11 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Pi2_x = z[12 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Pi2_y = z[13 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Pi2_z = z[14 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Gamma_x = z[15 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Gamma_y = z[16 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double Gamma_z = z[17 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double P_x = z[18 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double P_y = z[19 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double P_z = z[20 * F2BP_O4_RHS_VEC_BLOCK + k];
+        const double rsq = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z;
+        const double rinv = 1.0/sqrt(rsq);
+        const double rinv2 = rinv*rinv;
+        const double x0 = (1.0/4.0)*I1_00;
+        const double x1 = (1.0/4.0)*I1_11;
+        const double x2 = (1.0/4.0)*I1_22;
+        const double t1_2_0_0 = -x0 + x1 + x2;
+        const double x3 = rinv*rinv2;
+        const double dr_1_0_0 = -Gamma_x*x3;
+        const double x4 = 3.0*Gamma_x;
+        const double dr_2_0_0 = -rinv2*(dr_1_0_0*x4 + rinv);
+        const double t1_1_1_0 = -I1_01;
+        const double dr_0_1_0 = -Gamma_y*x3;
+        const double x5 = 2.0*dr_1_0_0;
+        const double dr_1_1_0 = -rinv2*(Gamma_x*dr_0_1_0 + Gamma_y*x5);
+        const double t1_1_0_1 = -I1_02;
+        const double dr_0_0_1 = -Gamma_z*x3;
+        const double dr_1_0_1 = -rinv2*(Gamma_x*dr_0_0_1 + Gamma_z*x5);
+        const double t1_0_2_0 = x0 - x1 + x2;
+        const double x6 = 3.0*Gamma_y;
+        const double dr_0_2_0 = -rinv2*(dr_0_1_0*x6 + rinv);
+        const double t1_0_1_1 = -I1_12;
+        const double x7 = 2.0*dr_0_1_0;
+        const double dr_0_1_1 = -rinv2*(Gamma_y*dr_0_0_1 + Gamma_z*x7);
+        const double t1_0_0_2 = x0 + x1 - x2;
+        const double dr_0_0_2 = -rinv2*(3.0*Gamma_z*dr_0_0_1 + rinv);
+        const double t1_3_0_0 = -(1.0/6.0)*T1_300;
+        const double x8 = 5.0*Gamma_x;
+        const double dr_3_0_0 = -rinv2*(4.0*dr_1_0_0 + dr_2_0_0*x8);
+        const double t1_2_1_0 = -(1.0/2.0)*T1_210;
+        const double x9 = 2.0*dr_2_0_0;
+        const double dr_2_1_0 = -rinv2*(Gamma_y*x9 + dr_0_1_0 + dr_1_1_0*x4);
+        const double t1_2_0_1 = -(1.0/2.0)*T1_201;
+        const double dr_2_0_1 = -rinv2*(Gamma_z*x9 + dr_0_0_1 + dr_1_0_1*x4);
+        const double t1_1_2_0 = -(1.0/2.0)*T1_120;
+        const double x10 = 4.0*dr_1_1_0;
+        const double dr_1_2_0 = -rinv2*(Gamma_x*dr_0_2_0 + Gamma_y*x10 + x5);
+        const double t1_1_1_1 = -T1_111;
+        const double x11 = 2.0*dr_1_0_1;
+        const double x12 = 2.0*dr_1_1_0;
+        const double dr_1_1_1 = -rinv2*(Gamma_x*dr_0_1_1 + Gamma_y*x11 + Gamma_z*x12);
+        const double t1_1_0_2 = -(1.0/2.0)*T1_102;
+        const double x13 = 4.0*dr_1_0_1;
+        const double dr_1_0_2 = -rinv2*(Gamma_x*dr_0_0_2 + Gamma_z*x13 + x5);
+        const double t1_0_3_0 = -(1.0/6.0)*T1_030;
+        const double x14 = 5.0*Gamma_y;
+        const double dr_0_3_0 = -rinv2*(4.0*dr_0_1_0 + dr_0_2_0*x14);
+        const double t1_0_2_1 = -(1.0/2.0)*T1_021;
+        const double x15 = 2.0*dr_0_2_0;
+        const double dr_0_2_1 = -rinv2*(Gamma_z*x15 + dr_0_0_1 + dr_0_1_1*x6);
+        const double t1_0_1_2 = -(1.0/2.0)*T1_012;
+        const double x16 = 4.0*dr_0_1_1;
+        const double dr_0_1_2 = -rinv2*(Gamma_y*dr_0_0_2 + Gamma_z*x16 + x7);
+        const double t1_0_0_3 = -(1.0/6.0)*T1_003;
+        const double dr_0_0_3 = -rinv2*(5.0*Gamma_z*dr_0_0_2 + 4.0*dr_0_0_1);
+        const double t1_4_0_0 = (1.0/24.0)*T1_400;
+        const double x17 = 7.0*Gamma_x;
+        const double dr_4_0_0 = -rinv2*(9.0*dr_2_0_0 + dr_3_0_0*x17);
+        const double t1_3_1_0 = (1.0/6.0)*T1_310;
+        const double x18 = 2.0*dr_3_0_0;
+        const double dr_3_1_0 = -rinv2*(Gamma_y*x18 + dr_2_1_0*x8 + x10);
+        const double t1_3_0_1 = (1.0/6.0)*T1_301;
+        const double dr_3_0_1 = -rinv2*(Gamma_z*x18 + dr_2_0_1*x8 + x13);
+        const double t1_2_2_0 = (1.0/4.0)*T1_220;
+        const double x19 = 4.0*Gamma_y;
+        const double dr_2_2_0 = -rinv2*(dr_0_2_0 + dr_1_2_0*x4 + dr_2_1_0*x19 + x9);
+        const double t1_2_1_1 = (1.0/2.0)*T1_211;
+        const double x20 = 2.0*dr_2_0_1;
+        const double x21 = 2.0*dr_2_1_0;
+        const double dr_2_1_1 = -rinv2*(Gamma_y*x20 + Gamma_z*x21 + dr_0_1_1 + dr_1_1_1*x4);
+        const double t1_2_0_2 = (1.0/4.0)*T1_202;
+        const double x22 = 4.0*Gamma_z;
+        const double dr_2_0_2 = -rinv2*(dr_0_0_2 + dr_1_0_2*x4 + dr_2_0_1*x22 + x9);
+        const double t1_1_3_0 = (1.0/6.0)*T1_130;
+        const double x23 = 6.0*Gamma_y;
+        const double dr_1_3_0 = -rinv2*(Gamma_x*dr_0_3_0 + 6.0*dr_1_1_0 + dr_1_2_0*x23);
+        const double t1_1_2_1 = (1.0/2.0)*T1_121;
+        const double x24 = 4.0*dr_1_1_1;
+        const double x25 = 2.0*dr_1_2_0;
+        const double dr_1_2_1 = -rinv2*(Gamma_x*dr_0_2_1 + Gamma_y*x24 + Gamma_z*x25 + x11);
+        const double t1_1_1_2 = (1.0/2.0)*T1_112;
+        const double x26 = 2.0*dr_1_0_2;
+        const double dr_1_1_2 = -rinv2*(Gamma_x*dr_0_1_2 + Gamma_y*x26 + Gamma_z*x24 + x12);
+        const double t1_1_0_3 = (1.0/6.0)*T1_103;
+        const double x27 = 6.0*Gamma_z;
+        const double dr_1_0_3 = -rinv2*(Gamma_x*dr_0_0_3 + 6.0*dr_1_0_1 + dr_1_0_2*x27);
+        const double t1_0_4_0 = (1.0/24.0)*T1_040;
+        const double x28 = 7.0*Gamma_y;
+        const double dr_0_4_0 = -rinv2*(9.0*dr_0_2_0 + dr_0_3_0*x28);
+        const double t1_0_3_1 = (1.0/6.0)*T1_031;
+        const double x29 = 2.0*dr_0_3_0;
+        const double dr_0_3_1 = -rinv2*(Gamma_z*x29 + dr_0_2_1*x14 + x16);
+        const double t1_0_2_2 = (1.0/4.0)*T1_022;
+        const double dr_0_2_2 = -rinv2*(dr_0_0_2 + dr_0_1_2*x6 + dr_0_2_1*x22 + x15);
+        const double t1_0_1_3 = (1.0/6.0)*T1_013;
+        const double dr_0_1_3 = -rinv2*(Gamma_y*dr_0_0_3 + 6.0*dr_0_1_1 + dr_0_1_2*x27);
+        const double t1_0_0_4 = (1.0/24.0)*T1_004;
+        const double dr_0_0_4 = -rinv2*(7.0*Gamma_z*dr_0_0_3 + 9.0*dr_0_0_2);
+        const double x30 = (1.0/2.0)*I2_00;
+        const double x31 = (1.0/2.0)*I2_11;
+        const double x32 = (1.0/2.0)*I2_22;
+        const double x33 = -x30 + x31 + x32;
+        const double mr_1_0_0_1_0_0 = -I2_01*R_01 - I2_02*R_02 + R_00*x33;
+        const double x34 = x30 - x31 + x32;
+        const double mr_1_0_0_0_1_0 = -I2_01*R_00 - I2_12*R_02 + R_01*x34;
+        const double x35 = x30 + x31 - x32;
+        const double mr_1_0_0_0_0_1 = -I2_02*R_00 - I2_12*R_01 + R_02*x35;
+        const double mr_2_0_0_0_0_0 = R_00*mr_1_0_0_1_0_0 + R_01*mr_1_0_0_0_1_0 + R_02*mr_1_0_0_0_0_1;
+        const double ef_2_0_0_0_0_0 = dr_2_0_0*m1 + dr_2_0_2*t1_0_0_2 + dr_2_1_1*t1_0_1_1 + dr_2_2_0*t1_0_2_0 + dr_3_0_1*t1_1_0_1 + dr_3_1_0*t1_1_1_0 + dr_4_0_0*t1_2_0_0;
+        const double mr_0_1_0_1_0_0 = -I2_01*R_11 - I2_02*R_12 + R_10*x33;
+        const double mr_0_1_0_0_1_0 = -I2_01*R_10 - I2_12*R_12 + R_11*x34;
+        const double mr_0_1_0_0_0_1 = -I2_02*R_10 - I2_12*R_11 + R_12*x35;
+        const double mr_1_1_0_0_0_0 = R_00*mr_0_1_0_1_0_0 + R_01*mr_0_1_0_0_1_0 + R_02*mr_0_1_0_0_0_1;
+        const double ef_1_1_0_0_0_0 = dr_1_1_0*m1 + dr_1_1_2*t1_0_0_2 + dr_1_2_1*t1_0_1_1 + dr_1_3_0*t1_0_2_0 + dr_2_1_1*t1_1_0_1 + dr_2_2_0*t1_1_1_0 + dr_3_1_0*t1_2_0_0;
+        const double mr_0_0_1_1_0_0 = -I2_01*R_21 - I2_02*R_22 + R_20*x33;
+        const double mr_0_0_1_0_1_0 = -I2_01*R_20 - I2_12*R_22 + R_21*x34;
+        const double mr_0_0_1_0_0_1 = -I2_02*R_20 - I2_12*R_21 + R_22*x35;
+        const double mr_1_0_1_0_0_0 = R_00*mr_0_0_1_1_0_0 + R_01*mr_0_0_1_0_1_0 + R_02*mr_0_0_1_0_0_1;
+        const double ef_1_0_1_0_0_0 = dr_1_0_1*m1 + dr_1_0_3*t1_0_0_2 + dr_1_1_2*t1_0_1_1 + dr_1_2_1*t1_0_2_0 + dr_2_0_2*t1_1_0_1 + dr_2_1_1*t1_1_1_0 + dr_3_0_1*t1_2_0_0;
+        const double mr_0_2_0_0_0_0 = R_10*mr_0_1_0_1_0_0 + R_11*mr_0_1_0_0_1_0 + R_12*mr_0_1_0_0_0_1;
+        const double ef_0_2_0_0_0_0 = dr_0_2_0*m1 + dr_0_2_2*t1_0_0_2 + dr_0_3_1*t1_0_1_1 + dr_0_4_0*t1_0_2_0 + dr_1_2_1*t1_1_0_1 + dr_1_3_0*t1_1_1_0 + dr_2_2_0*t1_2_0_0;
+        const double mr_0_1_1_0_0_0 = R_10*mr_0_0_1_1_0_0 + R_11*mr_0_0_1_0_1_0 + R_12*mr_0_0_1_0_0_1;
+        const double ef_0_1_1_0_0_0 = dr_0_1_1*m1 + dr_0_1_3*t1_0_0_2 + dr_0_2_2*t1_0_1_1 + dr_0_3_1*t1_0_2_0 + dr_1_1_2*t1_1_0_1 + dr_1_2_1*t1_1_1_0 + dr_2_1_1*t1_2_0_0;
+        const double mr_0_0_2_0_0_0 = R_20*mr_0_0_1_1_0_0 + R_21*mr_0_0_1_0_1_0 + R_22*mr_0_0_1_0_0_1;
+        const double ef_0_0_2_0_0_0 = dr_0_0_2*m1 + dr_0_0_4*t1_0_0_2 + dr_0_1_3*t1_0_1_1 + dr_0_2_2*t1_0_2_0 + dr_1_0_3*t1_1_0_1 + dr_1_1_2*t1_1_1_0 + dr_2_0_2*t1_2_0_0;
+        const double mr_1_0_0_2_0_0 = R_00*T2_300 + R_01*T2_210 + R_02*T2_201;
+        const double mr_1_0_0_1_1_0 = R_00*T2_210 + R_01*T2_120 + R_02*T2_111;
+        const double mr_1_0_0_1_0_1 = R_00*T2_201 + R_01*T2_111 + R_02*T2_102;
+        const double mr_2_0_0_1_0_0 = R_00*mr_1_0_0_2_0_0 + R_01*mr_1_0_0_1_1_0 + R_02*mr_1_0_0_1_0_1;
+        const double mr_1_0_0_0_2_0 = R_00*T2_120 + R_01*T2_030 + R_02*T2_021;
+        const double mr_1_0_0_0_1_1 = R_00*T2_111 + R_01*T2_021 + R_02*T2_012;
+        const double mr_2_0_0_0_1_0 = R_00*mr_1_0_0_1_1_0 + R_01*mr_1_0_0_0_2_0 + R_02*mr_1_0_0_0_1_1;
+        const double mr_1_0_0_0_0_2 = R_00*T2_102 + R_01*T2_012 + R_02*T2_003;
+        const double mr_2_0_0_0_0_1 = R_00*mr_1_0_0_1_0_1 + R_01*mr_1_0_0_0_1_1 + R_02*mr_1_0_0_0_0_2;
+        const double mr_3_0_0_0_0_0 = R_00*mr_2_0_0_1_0_0 + R_01*mr_2_0_0_0_1_0 + R_02*mr_2_0_0_0_0_1;
+        const double x36 = dr_3_0_0*m1;
+        const double ef_3_0_0_0_0_0 = x36;
+        const double mr_0_1_0_2_0_0 = R_10*T2_300 + R_11*T2_210 + R_12*T2_201;
+        const double mr_0_1_0_1_1_0 = R_10*T2_210 + R_11*T2_120 + R_12*T2_111;
+        const double mr_0_1_0_1_0_1 = R_10*T2_201 + R_11*T2_111 + R_12*T2_102;
+        const double mr_1_1_0_1_0_0 = R_00*mr_0_1_0_2_0_0 + R_01*mr_0_1_0_1_1_0 + R_02*mr_0_1_0_1_0_1;
+        const double mr_0_1_0_0_2_0 = R_10*T2_120 + R_11*T2_030 + R_12*T2_021;
+        const double mr_0_1_0_0_1_1 = R_10*T2_111 + R_11*T2_021 + R_12*T2_012;
+        const double mr_1_1_0_0_1_0 = R_00*mr_0_1_0_1_1_0 + R_01*mr_0_1_0_0_2_0 + R_02*mr_0_1_0_0_1_1;
+        const double mr_0_1_0_0_0_2 = R_10*T2_102 + R_11*T2_012 + R_12*T2_003;
+        const double mr_1_1_0_0_0_1 = R_00*mr_0_1_0_1_0_1 + R_01*mr_0_1_0_0_1_1 + R_02*mr_0_1_0_0_0_2;
+        const double mr_2_1_0_0_0_0 = R_00*mr_1_1_0_1_0_0 + R_01*mr_1_1_0_0_1_0 + R_02*mr_1_1_0_0_0_1;
+        const double x37 = dr_2_1_0*m1;
+        const double ef_2_1_0_0_0_0 = x37;
+        const double mr_0_0_1_2_0_0 = R_20*T2_300 + R_21*T2_210 + R_22*T2_201;
+        const double mr_0_0_1_1_1_0 = R_20*T2_210 + R_21*T2_120 + R_22*T2_111;
+        const double mr_0_0_1_1_0_1 = R_20*T2_201 + R_21*T2_111 + R_22*T2_102;
+        const double mr_1_0_1_1_0_0 = R_00*mr_0_0_1_2_0_0 + R_01*mr_0_0_1_1_1_0 + R_02*mr_0_0_1_1_0_1;
+        const double mr_0_0_1_0_2_0 = R_20*T2_120 + R_21*T2_030 + R_22*T2_021;
+        const double mr_0_0_1_0_1_1 = R_20*T2_111 + R_21*T2_021 + R_22*T2_012;
+        const double mr_1_0_1_0_1_0 = R_00*mr_0_0_1_1_1_0 + R_01*mr_0_0_1_0_2_0 + R_02*mr_0_0_1_0_1_1;
+        const double mr_0_0_1_0_0_2 = R_20*T2_102 + R_21*T2_012 + R_22*T2_003;
+        const double mr_1_0_1_0_0_1 = R_00*mr_0_0_1_1_0_1 + R_01*mr_0_0_1_0_1_1 + R_02*mr_0_0_1_0_0_2;
+        const double mr_2_0_1_0_0_0 = R_00*mr_1_0_1_1_0_0 + R_01*mr_1_0_1_0_1_0 + R_02*mr_1_0_1_0_0_1;
+        const double x38 = dr_2_0_1*m1;
+        const double ef_2_0_1_0_0_0 = x38;
+        const double mr_0_2_0_1_0_0 = R_10*mr_0_1_0_2_0_0 + R_11*mr_0_1_0_1_1_0 + R_12*mr_0_1_0_1_0_1;
+        const double mr_0_2_0_0_1_0 = R_10*mr_0_1_0_1_1_0 + R_11*mr_0_1_0_0_2_0 + R_12*mr_0_1_0_0_1_1;
+        const double mr_0_2_0_0_0_1 = R_10*mr_0_1_0_1_0_1 + R_11*mr_0_1_0_0_1_1 + R_12*mr_0_1_0_0_0_2;
+        const double mr_1_2_0_0_0_0 = R_00*mr_0_2_0_1_0_0 + R_01*mr_0_2_0_0_1_0 + R_02*mr_0_2_0_0_0_1;
+        const double x39 = dr_1_2_0*m1;
+        const double ef_1_2_0_0_0_0 = x39;
+        const double mr_0_1_1_1_0_0 = R_10*mr_0_0_1_2_0_0 + R_11*mr_0_0_1_1_1_0 + R_12*mr_0_0_1_1_0_1;
+        const double mr_0_1_1_0_1_0 = R_10*mr_0_0_1_1_1_0 + R_11*mr_0_0_1_0_2_0 + R_12*mr_0_0_1_0_1_1;
+        const double mr_0_1_1_0_0_1 = R_10*mr_0_0_1_1_0_1 + R_11*mr_0_0_1_0_1_1 + R_12*mr_0_0_1_0_0_2;
+        const double mr_1_1_1_0_0_0 = R_00*mr_0_1_1_1_0_0 + R_01*mr_0_1_1_0_1_0 + R_02*mr_0_1_1_0_0_1;
+        const double x40 = dr_1_1_1*m1;
+        const double ef_1_1_1_0_0_0 = x40;
+        const double mr_0_0_2_1_0_0 = R_20*mr_0_0_1_2_0_0 + R_21*mr_0_0_1_1_1_0 + R_22*mr_0_0_1_1_0_1;
+        const double mr_0_0_2_0_1_0 = R_20*mr_0_0_1_1_1_0 + R_21*mr_0_0_1_0_2_0 + R_22*mr_0_0_1_0_1_1;
+        const double mr_0_0_2_0_0_1 = R_20*mr_0_0_1_1_0_1 + R_21*mr_0_0_1_0_1_1 + R_22*mr_0_0_1_0_0_2;
+        const double mr_1_0_2_0_0_0 = R_00*mr_0_0_2_1_0_0 + R_01*mr_0_0_2_0_1_0 + R_02*mr_0_0_2_0_0_1;
+        const double x41 = dr_1_0_2*m1;
+        const double ef_1_0_2_0_0_0 = x41;
+        const double mr_0_3_0_0_0_0 = R_10*mr_0_2_0_1_0_0 + R_11*mr_0_2_0_0_1_0 + R_12*mr_0_2_0_0_0_1;
+        const double x42 = dr_0_3_0*m1;
+        const double ef_0_3_0_0_0_0 = x42;
+        const double mr_0_2_1_0_0_0 = R_10*mr_0_1_1_1_0_0 + R_11*mr_0_1_1_0_1_0 + R_12*mr_0_1_1_0_0_1;
+        const double x43 = dr_0_2_1*m1;
+        const double ef_0_2_1_0_0_0 = x43;
+        const double mr_0_1_2_0_0_0 = R_10*mr_0_0_2_1_0_0 + R_11*mr_0_0_2_0_1_0 + R_12*mr_0_0_2_0_0_1;
+        const double x44 = dr_0_1_2*m1;
+        const double ef_0_1_2_0_0_0 = x44;
+        const double mr_0_0_3_0_0_0 = R_20*mr_0_0_2_1_0_0 + R_21*mr_0_0_2_0_1_0 + R_22*mr_0_0_2_0_0_1;
+        const double x45 = dr_0_0_3*m1;
+        const double ef_0_0_3_0_0_0 = x45;
+        const double mr_1_0_0_3_0_0 = R_00*T2_400 + R_01*T2_310 + R_02*T2_301;
+        const double mr_1_0_0_2_1_0 = R_00*T2_310 + R_01*T2_220 + R_02*T2_211;
+        const double mr_1_0_0_2_0_1 = R_00*T2_301 + R_01*T2_211 + R_02*T2_202;
+        const double mr_2_0_0_2_0_0 = R_00*mr_1_0_0_3_0_0 + R_01*mr_1_0_0_2_1_0 + R_02*mr_1_0_0_2_0_1;
+        const double mr_1_0_0_1_2_0 = R_00*T2_220 + R_01*T2_130 + R_02*T2_121;
+        const double mr_1_0_0_1_1_1 = R_00*T2_211 + R_01*T2_121 + R_02*T2_112;
+        const double mr_2_0_0_1_1_0 = R_00*mr_1_0_0_2_1_0 + R_01*mr_1_0_0_1_2_0 + R_02*mr_1_0_0_1_1_1;
+        const double mr_1_0_0_1_0_2 = R_00*T2_202 + R_01*T2_112 + R_02*T2_103;
+        const double mr_2_0_0_1_0_1 = R_00*mr_1_0_0_2_0_1 + R_01*mr_1_0_0_1_1_1 + R_02*mr_1_0_0_1_0_2;
+        const double mr_3_0_0_1_0_0 = R_00*mr_2_0_0_2_0_0 + R_01*mr_2_0_0_1_1_0 + R_02*mr_2_0_0_1_0_1;
+        const double mr_1_0_0_0_3_0 = R_00*T2_130 + R_01*T2_040 + R_02*T2_031;
+        const double mr_1_0_0_0_2_1 = R_00*T2_121 + R_01*T2_031 + R_02*T2_022;
+        const double mr_2_0_0_0_2_0 = R_00*mr_1_0_0_1_2_0 + R_01*mr_1_0_0_0_3_0 + R_02*mr_1_0_0_0_2_1;
+        const double mr_1_0_0_0_1_2 = R_00*T2_112 + R_01*T2_022 + R_02*T2_013;
+        const double mr_2_0_0_0_1_1 = R_00*mr_1_0_0_1_1_1 + R_01*mr_1_0_0_0_2_1 + R_02*mr_1_0_0_0_1_2;
+        const double mr_3_0_0_0_1_0 = R_00*mr_2_0_0_1_1_0 + R_01*mr_2_0_0_0_2_0 + R_02*mr_2_0_0_0_1_1;
+        const double mr_1_0_0_0_0_3 = R_00*T2_103 + R_01*T2_013 + R_02*T2_004;
+        const double mr_2_0_0_0_0_2 = R_00*mr_1_0_0_1_0_2 + R_01*mr_1_0_0_0_1_2 + R_02*mr_1_0_0_0_0_3;
+        const double mr_3_0_0_0_0_1 = R_00*mr_2_0_0_1_0_1 + R_01*mr_2_0_0_0_1_1 + R_02*mr_2_0_0_0_0_2;
+        const double mr_4_0_0_0_0_0 = R_00*mr_3_0_0_1_0_0 + R_01*mr_3_0_0_0_1_0 + R_02*mr_3_0_0_0_0_1;
+        const double x46 = dr_4_0_0*m1;
+        const double ef_4_0_0_0_0_0 = x46;
+        const double mr_0_1_0_3_0_0 = R_10*T2_400 + R_11*T2_310 + R_12*T2_301;
+        const double mr_0_1_0_2_1_0 = R_10*T2_310 + R_11*T2_220 + R_12*T2_211;
+        const double mr_0_1_0_2_0_1 = R_10*T2_301 + R_11*T2_211 + R_12*T2_202;
+        const double mr_1_1_0_2_0_0 = R_00*mr_0_1_0_3_0_0 + R_01*mr_0_1_0_2_1_0 + R_02*mr_0_1_0_2_0_1;
+        const double mr_0_1_0_1_2_0 = R_10*T2_220 + R_11*T2_130 + R_12*T2_121;
+        const double mr_0_1_0_1_1_1 = R_10*T2_211 + R_11*T2_121 + R_12*T2_112;
+        const double mr_1_1_0_1_1_0 = R_00*mr_0_1_0_2_1_0 + R_01*mr_0_1_0_1_2_0 + R_02*mr_0_1_0_1_1_1;
+        const double mr_0_1_0_1_0_2 = R_10*T2_202 + R_11*T2_112 + R_12*T2_103;
+        const double mr_1_1_0_1_0_1 = R_00*mr_0_1_0_2_0_1 + R_01*mr_0_1_0_1_1_1 + R_02*mr_0_1_0_1_0_2;
+        const double mr_2_1_0_1_0_0 = R_00*mr_1_1_0_2_0_0 + R_01*mr_1_1_0_1_1_0 + R_02*mr_1_1_0_1_0_1;
+        const double mr_0_1_0_0_3_0 = R_10*T2_130 + R_11*T2_040 + R_12*T2_031;
+        const double mr_0_1_0_0_2_1 = R_10*T2_121 + R_11*T2_031 + R_12*T2_022;
+        const double mr_1_1_0_0_2_0 = R_00*mr_0_1_0_1_2_0 + R_01*mr_0_1_0_0_3_0 + R_02*mr_0_1_0_0_2_1;
+        const double mr_0_1_0_0_1_2 = R_10*T2_112 + R_11*T2_022 + R_12*T2_013;
+        const double mr_1_1_0_0_1_1 = R_00*mr_0_1_0_1_1_1 + R_01*mr_0_1_0_0_2_1 + R_02*mr_0_1_0_0_1_2;
+        const double mr_2_1_0_0_1_0 = R_00*mr_1_1_0_1_1_0 + R_01*mr_1_1_0_0_2_0 + R_02*mr_1_1_0_0_1_1;
+        const double mr_0_1_0_0_0_3 = R_10*T2_103 + R_11*T2_013 + R_12*T2_004;
+        const double mr_1_1_0_0_0_2 = R_00*mr_0_1_0_1_0_2 + R_01*mr_0_1_0_0_1_2 + R_02*mr_0_1_0_0_0_3;
+        const double mr_2_1_0_0_0_1 = R_00*mr_1_1_0_1_0_1 + R_01*mr_1_1_0_0_1_1 + R_02*mr_1_1_0_0_0_2;
+        const double mr_3_1_0_0_0_0 = R_00*mr_2_1_0_1_0_0 + R_01*mr_2_1_0_0_1_0 + R_02*mr_2_1_0_0_0_1;
+        const double x47 = dr_3_1_0*m1;
+        const double ef_3_1_0_0_0_0 = x47;
+        const double mr_0_0_1_3_0_0 = R_20*T2_400 + R_21*T2_310 + R_22*T2_301;
+        const double mr_0_0_1_2_1_0 = R_20*T2_310 + R_21*T2_220 + R_22*T2_211;
+        const double mr_0_0_1_2_0_1 = R_20*T2_301 + R_21*T2_211 + R_22*T2_202;
+        const double mr_1_0_1_2_0_0 = R_00*mr_0_0_1_3_0_0 + R_01*mr_0_0_1_2_1_0 + R_02*mr_0_0_1_2_0_1;
+        const double mr_0_0_1_1_2_0 = R_20*T2_220 + R_21*T2_130 + R_22*T2_121;
+        const double mr_0_0_1_1_1_1 = R_20*T2_211 + R_21*T2_121 + R_22*T2_112;
+        const double mr_1_0_1_1_1_0 = R_00*mr_0_0_1_2_1_0 + R_01*mr_0_0_1_1_2_0 + R_02*mr_0_0_1_1_1_1;
+        const double mr_0_0_1_1_0_2 = R_20*T2_202 + R_21*T2_112 + R_22*T2_103;
+        const double mr_1_0_1_1_0_1 = R_00*mr_0_0_1_2_0_1 + R_01*mr_0_0_1_1_1_1 + R_02*mr_0_0_1_1_0_2;
+        const double mr_2_0_1_1_0_0 = R_00*mr_1_0_1_2_0_0 + R_01*mr_1_0_1_1_1_0 + R_02*mr_1_0_1_1_0_1;
+        const double mr_0_0_1_0_3_0 = R_20*T2_130 + R_21*T2_040 + R_22*T2_031;
+        const double mr_0_0_1_0_2_1 = R_20*T2_121 + R_21*T2_031 + R_22*T2_022;
+        const double mr_1_0_1_0_2_0 = R_00*mr_0_0_1_1_2_0 + R_01*mr_0_0_1_0_3_0 + R_02*mr_0_0_1_0_2_1;
+        const double mr_0_0_1_0_1_2 = R_20*T2_112 + R_21*T2_022 + R_22*T2_013;
+        const double mr_1_0_1_0_1_1 = R_00*mr_0_0_1_1_1_1 + R_01*mr_0_0_1_0_2_1 + R_02*mr_0_0_1_0_1_2;
+        const double mr_2_0_1_0_1_0 = R_00*mr_1_0_1_1_1_0 + R_01*mr_1_0_1_0_2_0 + R_02*mr_1_0_1_0_1_1;
+        const double mr_0_0_1_0_0_3 = R_20*T2_103 + R_21*T2_013 + R_22*T2_004;
+        const double mr_1_0_1_0_0_2 = R_00*mr_0_0_1_1_0_2 + R_01*mr_0_0_1_0_1_2 + R_02*mr_0_0_1_0_0_3;
+        const double mr_2_0_1_0_0_1 = R_00*mr_1_0_1_1_0_1 + R_01*mr_1_0_1_0_1_1 + R_02*mr_1_0_1_0_0_2;
+        const double mr_3_0_1_0_0_0 = R_00*mr_2_0_1_1_0_0 + R_01*mr_2_0_1_0_1_0 + R_02*mr_2_0_1_0_0_1;
+        const double x48 = dr_3_0_1*m1;
+        const double ef_3_0_1_0_0_0 = x48;
+        const double mr_0_2_0_2_0_0 = R_10*mr_0_1_0_3_0_0 + R_11*mr_0_1_0_2_1_0 + R_12*mr_0_1_0_2_0_1;
+        const double mr_0_2_0_1_1_0 = R_10*mr_0_1_0_2_1_0 + R_11*mr_0_1_0_1_2_0 + R_12*mr_0_1_0_1_1_1;
+        const double mr_0_2_0_1_0_1 = R_10*mr_0_1_0_2_0_1 + R_11*mr_0_1_0_1_1_1 + R_12*mr_0_1_0_1_0_2;
+        const double mr_1_2_0_1_0_0 = R_00*mr_0_2_0_2_0_0 + R_01*mr_0_2_0_1_1_0 + R_02*mr_0_2_0_1_0_1;
+        const double mr_0_2_0_0_2_0 = R_10*mr_0_1_0_1_2_0 + R_11*mr_0_1_0_0_3_0 + R_12*mr_0_1_0_0_2_1;
+        const double mr_0_2_0_0_1_1 = R_10*mr_0_1_0_1_1_1 + R_11*mr_0_1_0_0_2_1 + R_12*mr_0_1_0_0_1_2;
+        const double mr_1_2_0_0_1_0 = R_00*mr_0_2_0_1_1_0 + R_01*mr_0_2_0_0_2_0 + R_02*mr_0_2_0_0_1_1;
+        const double mr_0_2_0_0_0_2 = R_10*mr_0_1_0_1_0_2 + R_11*mr_0_1_0_0_1_2 + R_12*mr_0_1_0_0_0_3;
+        const double mr_1_2_0_0_0_1 = R_00*mr_0_2_0_1_0_1 + R_01*mr_0_2_0_0_1_1 + R_02*mr_0_2_0_0_0_2;
+        const double mr_2_2_0_0_0_0 = R_00*mr_1_2_0_1_0_0 + R_01*mr_1_2_0_0_1_0 + R_02*mr_1_2_0_0_0_1;
+        const double x49 = dr_2_2_0*m1;
+        const double ef_2_2_0_0_0_0 = x49;
+        const double mr_0_1_1_2_0_0 = R_10*mr_0_0_1_3_0_0 + R_11*mr_0_0_1_2_1_0 + R_12*mr_0_0_1_2_0_1;
+        const double mr_0_1_1_1_1_0 = R_10*mr_0_0_1_2_1_0 + R_11*mr_0_0_1_1_2_0 + R_12*mr_0_0_1_1_1_1;
+        const double mr_0_1_1_1_0_1 = R_10*mr_0_0_1_2_0_1 + R_11*mr_0_0_1_1_1_1 + R_12*mr_0_0_1_1_0_2;
+        const double mr_1_1_1_1_0_0 = R_00*mr_0_1_1_2_0_0 + R_01*mr_0_1_1_1_1_0 + R_02*mr_0_1_1_1_0_1;
+        const double mr_0_1_1_0_2_0 = R_10*mr_0_0_1_1_2_0 + R_11*mr_0_0_1_0_3_0 + R_12*mr_0_0_1_0_2_1;
+        const double mr_0_1_1_0_1_1 = R_10*mr_0_0_1_1_1_1 + R_11*mr_0_0_1_0_2_1 + R_12*mr_0_0_1_0_1_2;
+        const double mr_1_1_1_0_1_0 = R_00*mr_0_1_1_1_1_0 + R_01*mr_0_1_1_0_2_0 + R_02*mr_0_1_1_0_1_1;
+        const double mr_0_1_1_0_0_2 = R_10*mr_0_0_1_1_0_2 + R_11*mr_0_0_1_0_1_2 + R_12*mr_0_0_1_0_0_3;
+        const double mr_1_1_1_0_0_1 = R_00*mr_0_1_1_1_0_1 + R_01*mr_0_1_1_0_1_1 + R_02*mr_0_1_1_0_0_2;
+        const double mr_2_1_1_0_0_0 = R_00*mr_1_1_1_1_0_0 + R_01*mr_1_1_1_0_1_0 + R_02*mr_1_1_1_0_0_1;
+        const double x50 = dr_2_1_1*m1;
+        const double ef_2_1_1_0_0_0 = x50;
+        const double mr_0_0_2_2_0_0 = R_20*mr_0_0_1_3_0_0 + R_21*mr_0_0_1_2_1_0 + R_22*mr_0_0_1_2_0_1;
+        const double mr_0_0_2_1_1_0 = R_20*mr_0_0_1_2_1_0 + R_21*mr_0_0_1_1_2_0 + R_22*mr_0_0_1_1_1_1;
+        const double mr_0_0_2_1_0_1 = R_20*mr_0_0_1_2_0_1 + R_21*mr_0_0_1_1_1_1 + R_22*mr_0_0_1_1_0_2;
+        const double mr_1_0_2_1_0_0 = R_00*mr_0_0_2_2_0_0 + R_01*mr_0_0_2_1_1_0 + R_02*mr_0_0_2_1_0_1;
+        const double mr_0_0_2_0_2_0 = R_20*mr_0_0_1_1_2_0 + R_21*mr_0_0_1_0_3_0 + R_22*mr_0_0_1_0_2_1;
+        const double mr_0_0_2_0_1_1 = R_20*mr_0_0_1_1_1_1 + R_21*mr_0_0_1_0_2_1 + R_22*mr_0_0_1_0_1_2;
+        const double mr_1_0_2_0_1_0 = R_00*mr_0_0_2_1_1_0 + R_01*mr_0_0_2_0_2_0 + R_02*mr_0_0_2_0_1_1;
+        const double mr_0_0_2_0_0_2 = R_20*mr_0_0_1_1_0_2 + R_21*mr_0_0_1_0_1_2 + R_22*mr_0_0_1_0_0_3;
+        const double mr_1_0_2_0_0_1 = R_00*mr_0_0_2_1_0_1 + R_01*mr_0_0_2_0_1_1 + R_02*mr_0_0_2_0_0_2;
+        const double mr_2_0_2_0_0_0 = R_00*mr_1_0_2_1_0_0 + R_01*mr_1_0_2_0_1_0 + R_02*mr_1_0_2_0_0_1;
+        const double x51 = dr_2_0_2*m1;
+        const double ef_2_0_2_0_0_0 = x51;
+        const double mr_0_3_0_1_0_0 = R_10*mr_0_2_0_2_0_0 + R_11*mr_0_2_0_1_1_0 + R_12*mr_0_2_0_1_0_1;
+        const double mr_0_3_0_0_1_0 = R_10*mr_0_2_0_1_1_0 + R_11*mr_0_2_0_0_2_0 + R_12*mr_0_2_0_0_1_1;
+        const double mr_0_3_0_0_0_1 = R_10*mr_0_2_0_1_0_1 + R_11*mr_0_2_0_0_1_1 + R_12*mr_0_2_0_0_0_2;
+        const double mr_1_3_0_0_0_0 = R_00*mr_0_3_0_1_0_0 + R_01*mr_0_3_0_0_1_0 + R_02*mr_0_3_0_0_0_1;
+        const double x52 = dr_1_3_0*m1;
+        const double ef_1_3_0_0_0_0 = x52;
+        const double mr_0_2_1_1_0_0 = R_10*mr_0_1_1_2_0_0 + R_11*mr_0_1_1_1_1_0 + R_12*mr_0_1_1_1_0_1;
+        const double mr_0_2_1_0_1_0 = R_10*mr_0_1_1_1_1_0 + R_11*mr_0_1_1_0_2_0 + R_12*mr_0_1_1_0_1_1;
+        const double mr_0_2_1_0_0_1 = R_10*mr_0_1_1_1_0_1 + R_11*mr_0_1_1_0_1_1 + R_12*mr_0_1_1_0_0_2;
+        const double mr_1_2_1_0_0_0 = R_00*mr_0_2_1_1_0_0 + R_01*mr_0_2_1_0_1_0 + R_02*mr_0_2_1_0_0_1;
+        const double x53 = dr_1_2_1*m1;
+        const double ef_1_2_1_0_0_0 = x53;
+        const double mr_0_1_2_1_0_0 = R_10*mr_0_0_2_2_0_0 + R_11*mr_0_0_2_1_1_0 + R_12*mr_0_0_2_1_0_1;
+        const double mr_0_1_2_0_1_0 = R_10*mr_0_0_2_1_1_0 + R_11*mr_0_0_2_0_2_0 + R_12*mr_0_0_2_0_1_1;
+        const double mr_0_1_2_0_0_1 = R_10*mr_0_0_2_1_0_1 + R_11*mr_0_0_2_0_1_1 + R_12*mr_0_0_2_0_0_2;
+        const double mr_1_1_2_0_0_0 = R_00*mr_0_1_2_1_0_0 + R_01*mr_0_1_2_0_1_0 + R_02*mr_0_1_2_0_0_1;
+        const double x54 = dr_1_1_2*m1;
+        const double ef_1_1_2_0_0_0 = x54;
+        const double mr_0_0_3_1_0_0 = R_20*mr_0_0_2_2_0_0 + R_21*mr_0_0_2_1_1_0 + R_22*mr_0_0_2_1_0_1;
+        const double mr_0_0_3_0_1_0 = R_20*mr_0_0_2_1_1_0 + R_21*mr_0_0_2_0_2_0 + R_22*mr_0_0_2_0_1_1;
+        const double mr_0_0_3_0_0_1 = R_20*mr_0_0_2_1_0_1 + R_21*mr_0_0_2_0_1_1 + R_22*mr_0_0_2_0_0_2;
+        const double mr_1_0_3_0_0_0 = R_00*mr_0_0_3_1_0_0 + R_01*mr_0_0_3_0_1_0 + R_02*mr_0_0_3_0_0_1;
+        const double x55 = dr_1_0_3*m1;
+        const double ef_1_0_3_0_0_0 = x55;
+        const double mr_0_4_0_0_0_0 = R_10*mr_0_3_0_1_0_0 + R_11*mr_0_3_0_0_1_0 + R_12*mr_0_3_0_0_0_1;
+        const double x56 = dr_0_4_0*m1;
+        const double ef_0_4_0_0_0_0 = x56;
+        const double mr_0_3_1_0_0_0 = R_10*mr_0_2_1_1_0_0 + R_11*mr_0_2_1_0_1_0 + R_12*mr_0_2_1_0_0_1;
+        const double x57 = dr_0_3_1*m1;
+        const double ef_0_3_1_0_0_0 = x57;
+        const double mr_0_2_2_0_0_0 = R_10*mr_0_1_2_1_0_0 + R_11*mr_0_1_2_0_1_0 + R_12*mr_0_1_2_0_0_1;
+        const double x58 = dr_0_2_2*m1;
+        const double ef_0_2_2_0_0_0 = x58;
+        const double mr_0_1_3_0_0_0 = R_10*mr_0_0_3_1_0_0 + R_11*mr_0_0_3_0_1_0 + R_12*mr_0_0_3_0_0_1;
+        const double x59 = dr_0_1_3*m1;
+        const double ef_0_1_3_0_0_0 = x59;
+        const double mr_0_0_4_0_0_0 = R_20*mr_0_0_3_1_0_0 + R_21*mr_0_0_3_0_1_0 + R_22*mr_0_0_3_0_0_1;
+        const double x60 = dr_0_0_4*m1;
+        const double ef_0_0_4_0_0_0 = x60;
+        const double x61 = (1.0/2.0)*ef_1_0_2_0_0_0;
+        const double x62 = (1.0/6.0)*ef_1_0_3_0_0_0;
+        const double x63 = (1.0/2.0)*ef_1_1_2_0_0_0;
+        const double x64 = (1.0/2.0)*ef_1_2_0_0_0_0;
+        const double x65 = (1.0/2.0)*ef_1_2_1_0_0_0;
+        const double x66 = (1.0/6.0)*ef_1_3_0_0_0_0;
+        const double x67 = (1.0/2.0)*ef_2_0_2_0_0_0;
+        const double x68 = (1.0/2.0)*ef_2_2_0_0_0_0;
+        const double x69 = (1.0/2.0)*ef_3_0_0_0_0_0;
+        const double x70 = (1.0/2.0)*ef_3_0_1_0_0_0;
+        const double x71 = (1.0/2.0)*ef_3_1_0_0_0_0;
+        const double x72 = (1.0/6.0)*ef_4_0_0_0_0_0;
+        const double Vz_0 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_1_0_0 + ef_1_1_0_0_0_0*mr_0_1_0_1_0_0 + ef_1_1_1_0_0_0*mr_0_1_1_1_0_0 + ef_2_0_0_0_0_0*mr_1_0_0_1_0_0 + ef_2_0_1_0_0_0*mr_1_0_1_1_0_0 + ef_2_1_0_0_0_0*mr_1_1_0_1_0_0 + ef_2_1_1_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_2_1_0_0*x61 + mr_0_0_3_1_0_0*x62 + mr_0_1_2_1_0_0*x63 + mr_0_2_0_1_0_0*x64 + mr_0_2_1_1_0_0*x65 + mr_0_3_0_1_0_0*x66 + mr_1_0_2_1_0_0*x67 + mr_1_2_0_1_0_0*x68 + mr_2_0_0_1_0_0*x69 + mr_2_0_1_1_0_0*x70 + mr_2_1_0_1_0_0*x71 + mr_3_0_0_1_0_0*x72);
+        const double Vz_1 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_1_0 + ef_1_1_0_0_0_0*mr_0_1_0_0_1_0 + ef_1_1_1_0_0_0*mr_0_1_1_0_1_0 + ef_2_0_0_0_0_0*mr_1_0_0_0_1_0 + ef_2_0_1_0_0_0*mr_1_0_1_0_1_0 + ef_2_1_0_0_0_0*mr_1_1_0_0_1_0 + ef_2_1_1_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_2_0_1_0*x61 + mr_0_0_3_0_1_0*x62 + mr_0_1_2_0_1_0*x63 + mr_0_2_0_0_1_0*x64 + mr_0_2_1_0_1_0*x65 + mr_0_3_0_0_1_0*x66 + mr_1_0_2_0_1_0*x67 + mr_1_2_0_0_1_0*x68 + mr_2_0_0_0_1_0*x69 + mr_2_0_1_0_1_0*x70 + mr_2_1_0_0_1_0*x71 + mr_3_0_0_0_1_0*x72);
+        const double Vz_2 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_0_1 + ef_1_1_0_0_0_0*mr_0_1_0_0_0_1 + ef_1_1_1_0_0_0*mr_0_1_1_0_0_1 + ef_2_0_0_0_0_0*mr_1_0_0_0_0_1 + ef_2_0_1_0_0_0*mr_1_0_1_0_0_1 + ef_2_1_0_0_0_0*mr_1_1_0_0_0_1 + ef_2_1_1_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_2_0_0_1*x61 + mr_0_0_3_0_0_1*x62 + mr_0_1_2_0_0_1*x63 + mr_0_2_0_0_0_1*x64 + mr_0_2_1_0_0_1*x65 + mr_0_3_0_0_0_1*x66 + mr_1_0_2_0_0_1*x67 + mr_1_2_0_0_0_1*x68 + mr_2_0_0_0_0_1*x69 + mr_2_0_1_0_0_1*x70 + mr_2_1_0_0_0_1*x71 + mr_3_0_0_0_0_1*x72);
+        const double x73 = (1.0/2.0)*ef_0_1_2_0_0_0;
+        const double x74 = (1.0/6.0)*ef_0_1_3_0_0_0;
+        const double x75 = (1.0/2.0)*ef_0_2_2_0_0_0;
+        const double x76 = (1.0/2.0)*ef_0_3_0_0_0_0;
+        const double x77 = (1.0/2.0)*ef_0_3_1_0_0_0;
+        const double x78 = (1.0/6.0)*ef_0_4_0_0_0_0;
+        const double x79 = (1.0/2.0)*ef_1_3_0_0_0_0;
+        const double x80 = (1.0/2.0)*ef_2_1_0_0_0_0;
+        const double x81 = (1.0/2.0)*ef_2_1_1_0_0_0;
+        const double x82 = (1.0/6.0)*ef_3_1_0_0_0_0;
+        const double Vz_3 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_1_0_0 + ef_0_2_0_0_0_0*mr_0_1_0_1_0_0 + ef_0_2_1_0_0_0*mr_0_1_1_1_0_0 + ef_1_1_0_0_0_0*mr_1_0_0_1_0_0 + ef_1_1_1_0_0_0*mr_1_0_1_1_0_0 + ef_1_2_0_0_0_0*mr_1_1_0_1_0_0 + ef_1_2_1_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_2_1_0_0*x73 + mr_0_0_3_1_0_0*x74 + mr_0_1_2_1_0_0*x75 + mr_0_2_0_1_0_0*x76 + mr_0_2_1_1_0_0*x77 + mr_0_3_0_1_0_0*x78 + mr_1_0_2_1_0_0*x63 + mr_1_2_0_1_0_0*x79 + mr_2_0_0_1_0_0*x80 + mr_2_0_1_1_0_0*x81 + mr_2_1_0_1_0_0*x68 + mr_3_0_0_1_0_0*x82);
+        const double Vz_4 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_1_0 + ef_0_2_0_0_0_0*mr_0_1_0_0_1_0 + ef_0_2_1_0_0_0*mr_0_1_1_0_1_0 + ef_1_1_0_0_0_0*mr_1_0_0_0_1_0 + ef_1_1_1_0_0_0*mr_1_0_1_0_1_0 + ef_1_2_0_0_0_0*mr_1_1_0_0_1_0 + ef_1_2_1_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_2_0_1_0*x73 + mr_0_0_3_0_1_0*x74 + mr_0_1_2_0_1_0*x75 + mr_0_2_0_0_1_0*x76 + mr_0_2_1_0_1_0*x77 + mr_0_3_0_0_1_0*x78 + mr_1_0_2_0_1_0*x63 + mr_1_2_0_0_1_0*x79 + mr_2_0_0_0_1_0*x80 + mr_2_0_1_0_1_0*x81 + mr_2_1_0_0_1_0*x68 + mr_3_0_0_0_1_0*x82);
+        const double Vz_5 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_0_1 + ef_0_2_0_0_0_0*mr_0_1_0_0_0_1 + ef_0_2_1_0_0_0*mr_0_1_1_0_0_1 + ef_1_1_0_0_0_0*mr_1_0_0_0_0_1 + ef_1_1_1_0_0_0*mr_1_0_1_0_0_1 + ef_1_2_0_0_0_0*mr_1_1_0_0_0_1 + ef_1_2_1_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_2_0_0_1*x73 + mr_0_0_3_0_0_1*x74 + mr_0_1_2_0_0_1*x75 + mr_0_2_0_0_0_1*x76 + mr_0_2_1_0_0_1*x77 + mr_0_3_0_0_0_1*x78 + mr_1_0_2_0_0_1*x63 + mr_1_2_0_0_0_1*x79 + mr_2_0_0_0_0_1*x80 + mr_2_0_1_0_0_1*x81 + mr_2_1_0_0_0_1*x68 + mr_3_0_0_0_0_1*x82);
+        const double x83 = (1.0/2.0)*ef_0_0_3_0_0_0;
+        const double x84 = (1.0/6.0)*ef_0_0_4_0_0_0;
+        const double x85 = (1.0/2.0)*ef_0_1_3_0_0_0;
+        const double x86 = (1.0/2.0)*ef_0_2_1_0_0_0;
+        const double x87 = (1.0/6.0)*ef_0_3_1_0_0_0;
+        const double x88 = (1.0/2.0)*ef_1_0_3_0_0_0;
+        const double x89 = (1.0/2.0)*ef_2_0_1_0_0_0;
+        const double x90 = (1.0/6.0)*ef_3_0_1_0_0_0;
+        const double Vz_6 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_1_0_0 + ef_0_1_1_0_0_0*mr_0_1_0_1_0_0 + ef_0_1_2_0_0_0*mr_0_1_1_1_0_0 + ef_1_0_1_0_0_0*mr_1_0_0_1_0_0 + ef_1_0_2_0_0_0*mr_1_0_1_1_0_0 + ef_1_1_1_0_0_0*mr_1_1_0_1_0_0 + ef_1_1_2_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_2_1_0_0*x83 + mr_0_0_3_1_0_0*x84 + mr_0_1_2_1_0_0*x85 + mr_0_2_0_1_0_0*x86 + mr_0_2_1_1_0_0*x75 + mr_0_3_0_1_0_0*x87 + mr_1_0_2_1_0_0*x88 + mr_1_2_0_1_0_0*x65 + mr_2_0_0_1_0_0*x89 + mr_2_0_1_1_0_0*x67 + mr_2_1_0_1_0_0*x81 + mr_3_0_0_1_0_0*x90);
+        const double Vz_7 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_1_0 + ef_0_1_1_0_0_0*mr_0_1_0_0_1_0 + ef_0_1_2_0_0_0*mr_0_1_1_0_1_0 + ef_1_0_1_0_0_0*mr_1_0_0_0_1_0 + ef_1_0_2_0_0_0*mr_1_0_1_0_1_0 + ef_1_1_1_0_0_0*mr_1_1_0_0_1_0 + ef_1_1_2_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_2_0_1_0*x83 + mr_0_0_3_0_1_0*x84 + mr_0_1_2_0_1_0*x85 + mr_0_2_0_0_1_0*x86 + mr_0_2_1_0_1_0*x75 + mr_0_3_0_0_1_0*x87 + mr_1_0_2_0_1_0*x88 + mr_1_2_0_0_1_0*x65 + mr_2_0_0_0_1_0*x89 + mr_2_0_1_0_1_0*x67 + mr_2_1_0_0_1_0*x81 + mr_3_0_0_0_1_0*x90);
+        const double Vz_8 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_0_1 + ef_0_1_1_0_0_0*mr_0_1_0_0_0_1 + ef_0_1_2_0_0_0*mr_0_1_1_0_0_1 + ef_1_0_1_0_0_0*mr_1_0_0_0_0_1 + ef_1_0_2_0_0_0*mr_1_0_1_0_0_1 + ef_1_1_1_0_0_0*mr_1_1_0_0_0_1 + ef_1_1_2_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_2_0_0_1*x83 + mr_0_0_3_0_0_1*x84 + mr_0_1_2_0_0_1*x85 + mr_0_2_0_0_0_1*x86 + mr_0_2_1_0_0_1*x75 + mr_0_3_0_0_0_1*x87 + mr_1_0_2_0_0_1*x88 + mr_1_2_0_0_0_1*x65 + mr_2_0_0_0_0_1*x89 + mr_2_0_1_0_0_1*x67 + mr_2_1_0_0_0_1*x81 + mr_3_0_0_0_0_1*x90);
+        const double dr_5_0_0 = -rinv2*(9.0*Gamma_x*dr_4_0_0 + 16.0*dr_3_0_0);
+        const double x91 = 2.0*dr_4_0_0;
+        const double dr_4_1_0 = -rinv2*(Gamma_y*x91 + 9.0*dr_2_1_0 + dr_3_1_0*x17);
+        const double dr_4_0_1 = -rinv2*(Gamma_z*x91 + 9.0*dr_2_0_1 + dr_3_0_1*x17);
+        const double dr_3_2_0 = -rinv2*(4.0*dr_1_2_0 + dr_2_2_0*x8 + dr_3_1_0*x19 + x18);
+        const double x92 = 2.0*Gamma_y;
+        const double x93 = 2.0*Gamma_z;
+        const double dr_3_1_1 = -rinv2*(dr_2_1_1*x8 + dr_3_0_1*x92 + dr_3_1_0*x93 + x24);
+        const double dr_3_0_2 = -rinv2*(4.0*dr_1_0_2 + dr_2_0_2*x8 + dr_3_0_1*x22 + x18);
+        const double dr_2_3_0 = -rinv2*(dr_0_3_0 + dr_1_3_0*x4 + 6.0*dr_2_1_0 + dr_2_2_0*x23);
+        const double dr_2_2_1 = -rinv2*(dr_0_2_1 + dr_1_2_1*x4 + dr_2_1_1*x19 + dr_2_2_0*x93 + x20);
+        const double dr_2_1_2 = -rinv2*(dr_0_1_2 + dr_1_1_2*x4 + dr_2_0_2*x92 + dr_2_1_1*x22 + x21);
+        const double dr_2_0_3 = -rinv2*(dr_0_0_3 + dr_1_0_3*x4 + 6.0*dr_2_0_1 + dr_2_0_2*x27);
+        const double dr_1_4_0 = -rinv2*(Gamma_x*dr_0_4_0 + 8.0*Gamma_y*dr_1_3_0 + 12.0*dr_1_2_0);
+        const double x94 = 6.0*dr_1_1_1;
+        const double dr_1_3_1 = -rinv2*(Gamma_x*dr_0_3_1 + dr_1_2_1*x23 + dr_1_3_0*x93 + x94);
+        const double dr_1_2_2 = -rinv2*(Gamma_x*dr_0_2_2 + dr_1_1_2*x19 + dr_1_2_1*x22 + x25 + x26);
+        const double dr_1_1_3 = -rinv2*(Gamma_x*dr_0_1_3 + dr_1_0_3*x92 + dr_1_1_2*x27 + x94);
+        const double x95 = 8.0*Gamma_z;
+        const double dr_1_0_4 = -rinv2*(Gamma_x*dr_0_0_4 + 12.0*dr_1_0_2 + dr_1_0_3*x95);
+        const double ef_0_0_0_1_0_0 = dr_1_0_0*m1 + dr_1_0_2*t1_0_0_2 + dr_1_0_3*t1_0_0_3 + dr_1_0_4*t1_0_0_4 + dr_1_1_1*t1_0_1_1 + dr_1_1_2*t1_0_1_2 + dr_1_1_3*t1_0_1_3 + dr_1_2_0*t1_0_2_0 + dr_1_2_1*t1_0_2_1 + dr_1_2_2*t1_0_2_2 + dr_1_3_0*t1_0_3_0 + dr_1_3_1*t1_0_3_1 + dr_1_4_0*t1_0_4_0 + dr_2_0_1*t1_1_0_1 + dr_2_0_2*t1_1_0_2 + dr_2_0_3*t1_1_0_3 + dr_2_1_0*t1_1_1_0 + dr_2_1_1*t1_1_1_1 + dr_2_1_2*t1_1_1_2 + dr_2_2_0*t1_1_2_0 + dr_2_2_1*t1_1_2_1 + dr_2_3_0*t1_1_3_0 + dr_3_0_0*t1_2_0_0 + dr_3_0_1*t1_2_0_1 + dr_3_0_2*t1_2_0_2 + dr_3_1_0*t1_2_1_0 + dr_3_1_1*t1_2_1_1 + dr_3_2_0*t1_2_2_0 + dr_4_0_0*t1_3_0_0 + dr_4_0_1*t1_3_0_1 + dr_4_1_0*t1_3_1_0 + dr_5_0_0*t1_4_0_0;
+        const double ef_2_0_0_1_0_0 = dr_3_0_2*t1_0_0_2 + dr_3_1_1*t1_0_1_1 + dr_3_2_0*t1_0_2_0 + dr_4_0_1*t1_1_0_1 + dr_4_1_0*t1_1_1_0 + dr_5_0_0*t1_2_0_0 + x36;
+        const double x96 = dr_2_1_2*t1_0_0_2 + dr_2_2_1*t1_0_1_1 + dr_2_3_0*t1_0_2_0 + dr_3_1_1*t1_1_0_1 + dr_3_2_0*t1_1_1_0 + dr_4_1_0*t1_2_0_0 + x37;
+        const double ef_1_1_0_1_0_0 = x96;
+        const double x97 = dr_2_0_3*t1_0_0_2 + dr_2_1_2*t1_0_1_1 + dr_2_2_1*t1_0_2_0 + dr_3_0_2*t1_1_0_1 + dr_3_1_1*t1_1_1_0 + dr_4_0_1*t1_2_0_0 + x38;
+        const double ef_1_0_1_1_0_0 = x97;
+        const double x98 = dr_1_2_2*t1_0_0_2 + dr_1_3_1*t1_0_1_1 + dr_1_4_0*t1_0_2_0 + dr_2_2_1*t1_1_0_1 + dr_2_3_0*t1_1_1_0 + dr_3_2_0*t1_2_0_0 + x39;
+        const double ef_0_2_0_1_0_0 = x98;
+        const double x99 = dr_1_1_3*t1_0_0_2 + dr_1_2_2*t1_0_1_1 + dr_1_3_1*t1_0_2_0 + dr_2_1_2*t1_1_0_1 + dr_2_2_1*t1_1_1_0 + dr_3_1_1*t1_2_0_0 + x40;
+        const double ef_0_1_1_1_0_0 = x99;
+        const double x100 = dr_1_0_4*t1_0_0_2 + dr_1_1_3*t1_0_1_1 + dr_1_2_2*t1_0_2_0 + dr_2_0_3*t1_1_0_1 + dr_2_1_2*t1_1_1_0 + dr_3_0_2*t1_2_0_0 + x41;
+        const double ef_0_0_2_1_0_0 = x100;
+        const double ef_3_0_0_1_0_0 = x46;
+        const double ef_2_1_0_1_0_0 = x47;
+        const double ef_2_0_1_1_0_0 = x48;
+        const double ef_1_2_0_1_0_0 = x49;
+        const double ef_1_1_1_1_0_0 = x50;
+        const double ef_1_0_2_1_0_0 = x51;
+        const double ef_0_3_0_1_0_0 = x52;
+        const double ef_0_2_1_1_0_0 = x53;
+        const double ef_0_1_2_1_0_0 = x54;
+        const double ef_0_0_3_1_0_0 = x55;
+        const double ef_4_0_0_1_0_0 = dr_5_0_0*m1;
+        const double x101 = dr_4_1_0*m1;
+        const double ef_3_1_0_1_0_0 = x101;
+        const double x102 = dr_4_0_1*m1;
+        const double ef_3_0_1_1_0_0 = x102;
+        const double x103 = dr_3_2_0*m1;
+        const double ef_2_2_0_1_0_0 = x103;
+        const double x104 = dr_3_1_1*m1;
+        const double ef_2_1_1_1_0_0 = x104;
+        const double x105 = dr_3_0_2*m1;
+        const double ef_2_0_2_1_0_0 = x105;
+        const double x106 = dr_2_3_0*m1;
+        const double ef_1_3_0_1_0_0 = x106;
+        const double x107 = dr_2_2_1*m1;
+        const double ef_1_2_1_1_0_0 = x107;
+        const double x108 = dr_2_1_2*m1;
+        const double ef_1_1_2_1_0_0 = x108;
+        const double x109 = dr_2_0_3*m1;
+        const double ef_1_0_3_1_0_0 = x109;
+        const double x110 = dr_1_4_0*m1;
+        const double ef_0_4_0_1_0_0 = x110;
+        const double x111 = dr_1_3_1*m1;
+        const double ef_0_3_1_1_0_0 = x111;
+        const double x112 = dr_1_2_2*m1;
+        const double ef_0_2_2_1_0_0 = x112;
+        const double x113 = dr_1_1_3*m1;
+        const double ef_0_1_3_1_0_0 = x113;
+        const double x114 = dr_1_0_4*m1;
+        const double ef_0_0_4_1_0_0 = x114;
+        const double x115 = (1.0/2.0)*mr_0_0_2_0_0_0;
+        const double x116 = (1.0/6.0)*mr_0_0_3_0_0_0;
+        const double x117 = (1.0/24.0)*mr_0_0_4_0_0_0;
+        const double x118 = (1.0/2.0)*mr_0_1_2_0_0_0;
+        const double x119 = (1.0/6.0)*mr_0_1_3_0_0_0;
+        const double x120 = (1.0/2.0)*mr_0_2_0_0_0_0;
+        const double x121 = (1.0/2.0)*mr_0_2_1_0_0_0;
+        const double x122 = (1.0/4.0)*mr_0_2_2_0_0_0;
+        const double x123 = (1.0/6.0)*mr_0_3_0_0_0_0;
+        const double x124 = (1.0/6.0)*mr_0_3_1_0_0_0;
+        const double x125 = (1.0/24.0)*mr_0_4_0_0_0_0;
+        const double x126 = (1.0/2.0)*mr_1_0_2_0_0_0;
+        const double x127 = (1.0/6.0)*mr_1_0_3_0_0_0;
+        const double x128 = (1.0/2.0)*mr_1_1_2_0_0_0;
+        const double x129 = (1.0/2.0)*mr_1_2_0_0_0_0;
+        const double x130 = (1.0/2.0)*mr_1_2_1_0_0_0;
+        const double x131 = (1.0/6.0)*mr_1_3_0_0_0_0;
+        const double x132 = (1.0/2.0)*mr_2_0_0_0_0_0;
+        const double x133 = (1.0/2.0)*mr_2_0_1_0_0_0;
+        const double x134 = (1.0/4.0)*mr_2_0_2_0_0_0;
+        const double x135 = (1.0/2.0)*mr_2_1_0_0_0_0;
+        const double x136 = (1.0/2.0)*mr_2_1_1_0_0_0;
+        const double x137 = (1.0/4.0)*mr_2_2_0_0_0_0;
+        const double x138 = (1.0/6.0)*mr_3_0_0_0_0_0;
+        const double x139 = (1.0/6.0)*mr_3_0_1_0_0_0;
+        const double x140 = (1.0/6.0)*mr_3_1_0_0_0_0;
+        const double x141 = (1.0/24.0)*mr_4_0_0_0_0_0;
+        const double Vz_15 = -G*(ef_0_0_0_1_0_0*m2 + ef_0_0_2_1_0_0*x115 + ef_0_0_3_1_0_0*x116 + ef_0_0_4_1_0_0*x117 + ef_0_1_1_1_0_0*mr_0_1_1_0_0_0 + ef_0_1_2_1_0_0*x118 + ef_0_1_3_1_0_0*x119 + ef_0_2_0_1_0_0*x120 + ef_0_2_1_1_0_0*x121 + ef_0_2_2_1_0_0*x122 + ef_0_3_0_1_0_0*x123 + ef_0_3_1_1_0_0*x124 + ef_0_4_0_1_0_0*x125 + ef_1_0_1_1_0_0*mr_1_0_1_0_0_0 + ef_1_0_2_1_0_0*x126 + ef_1_0_3_1_0_0*x127 + ef_1_1_0_1_0_0*mr_1_1_0_0_0_0 + ef_1_1_1_1_0_0*mr_1_1_1_0_0_0 + ef_1_1_2_1_0_0*x128 + ef_1_2_0_1_0_0*x129 + ef_1_2_1_1_0_0*x130 + ef_1_3_0_1_0_0*x131 + ef_2_0_0_1_0_0*x132 + ef_2_0_1_1_0_0*x133 + ef_2_0_2_1_0_0*x134 + ef_2_1_0_1_0_0*x135 + ef_2_1_1_1_0_0*x136 + ef_2_2_0_1_0_0*x137 + ef_3_0_0_1_0_0*x138 + ef_3_0_1_1_0_0*x139 + ef_3_1_0_1_0_0*x140 + ef_4_0_0_1_0_0*x141);
+        const double dr_0_5_0 = -rinv2*(9.0*Gamma_y*dr_0_4_0 + 16.0*dr_0_3_0);
+        const double dr_0_4_1 = -rinv2*(9.0*dr_0_2_1 + dr_0_3_1*x28 + dr_0_4_0*x93);
+        const double dr_0_3_2 = -rinv2*(4.0*dr_0_1_2 + dr_0_2_2*x14 + dr_0_3_1*x22 + x29);
+        const double dr_0_2_3 = -rinv2*(dr_0_0_3 + dr_0_1_3*x6 + 6.0*dr_0_2_1 + dr_0_2_2*x27);
+        const double dr_0_1_4 = -rinv2*(Gamma_y*dr_0_0_4 + 12.0*dr_0_1_2 + dr_0_1_3*x95);
+        const double ef_0_0_0_0_1_0 = dr_0_1_0*m1 + dr_0_1_2*t1_0_0_2 + dr_0_1_3*t1_0_0_3 + dr_0_1_4*t1_0_0_4 + dr_0_2_1*t1_0_1_1 + dr_0_2_2*t1_0_1_2 + dr_0_2_3*t1_0_1_3 + dr_0_3_0*t1_0_2_0 + dr_0_3_1*t1_0_2_1 + dr_0_3_2*t1_0_2_2 + dr_0_4_0*t1_0_3_0 + dr_0_4_1*t1_0_3_1 + dr_0_5_0*t1_0_4_0 + dr_1_1_1*t1_1_0_1 + dr_1_1_2*t1_1_0_2 + dr_1_1_3*t1_1_0_3 + dr_1_2_0*t1_1_1_0 + dr_1_2_1*t1_1_1_1 + dr_1_2_2*t1_1_1_2 + dr_1_3_0*t1_1_2_0 + dr_1_3_1*t1_1_2_1 + dr_1_4_0*t1_1_3_0 + dr_2_1_0*t1_2_0_0 + dr_2_1_1*t1_2_0_1 + dr_2_1_2*t1_2_0_2 + dr_2_2_0*t1_2_1_0 + dr_2_2_1*t1_2_1_1 + dr_2_3_0*t1_2_2_0 + dr_3_1_0*t1_3_0_0 + dr_3_1_1*t1_3_0_1 + dr_3_2_0*t1_3_1_0 + dr_4_1_0*t1_4_0_0;
+        const double ef_2_0_0_0_1_0 = x96;
+        const double ef_1_1_0_0_1_0 = x98;
+        const double ef_1_0_1_0_1_0 = x99;
+        const double ef_0_2_0_0_1_0 = dr_0_3_2*t1_0_0_2 + dr_0_4_1*t1_0_1_1 + dr_0_5_0*t1_0_2_0 + dr_1_3_1*t1_1_0_1 + dr_1_4_0*t1_1_1_0 + dr_2_3_0*t1_2_0_0 + x42;
+        const double x142 = dr_0_2_3*t1_0_0_2 + dr_0_3_2*t1_0_1_1 + dr_0_4_1*t1_0_2_0 + dr_1_2_2*t1_1_0_1 + dr_1_3_1*t1_1_1_0 + dr_2_2_1*t1_2_0_0 + x43;
+        const double ef_0_1_1_0_1_0 = x142;
+        const double x143 = dr_0_1_4*t1_0_0_2 + dr_0_2_3*t1_0_1_1 + dr_0_3_2*t1_0_2_0 + dr_1_1_3*t1_1_0_1 + dr_1_2_2*t1_1_1_0 + dr_2_1_2*t1_2_0_0 + x44;
+        const double ef_0_0_2_0_1_0 = x143;
+        const double ef_3_0_0_0_1_0 = x47;
+        const double ef_2_1_0_0_1_0 = x49;
+        const double ef_2_0_1_0_1_0 = x50;
+        const double ef_1_2_0_0_1_0 = x52;
+        const double ef_1_1_1_0_1_0 = x53;
+        const double ef_1_0_2_0_1_0 = x54;
+        const double ef_0_3_0_0_1_0 = x56;
+        const double ef_0_2_1_0_1_0 = x57;
+        const double ef_0_1_2_0_1_0 = x58;
+        const double ef_0_0_3_0_1_0 = x59;
+        const double ef_4_0_0_0_1_0 = x101;
+        const double ef_3_1_0_0_1_0 = x103;
+        const double ef_3_0_1_0_1_0 = x104;
+        const double ef_2_2_0_0_1_0 = x106;
+        const double ef_2_1_1_0_1_0 = x107;
+        const double ef_2_0_2_0_1_0 = x108;
+        const double ef_1_3_0_0_1_0 = x110;
+        const double ef_1_2_1_0_1_0 = x111;
+        const double ef_1_1_2_0_1_0 = x112;
+        const double ef_1_0_3_0_1_0 = x113;
+        const double ef_0_4_0_0_1_0 = dr_0_5_0*m1;
+        const double x144 = dr_0_4_1*m1;
+        const double ef_0_3_1_0_1_0 = x144;
+        const double x145 = dr_0_3_2*m1;
+        const double ef_0_2_2_0_1_0 = x145;
+        const double x146 = dr_0_2_3*m1;
+        const double ef_0_1_3_0_1_0 = x146;
+        const double x147 = dr_0_1_4*m1;
+        const double ef_0_0_4_0_1_0 = x147;
+        const double Vz_16 = -G*(ef_0_0_0_0_1_0*m2 + ef_0_0_2_0_1_0*x115 + ef_0_0_3_0_1_0*x116 + ef_0_0_4_0_1_0*x117 + ef_0_1_1_0_1_0*mr_0_1_1_0_0_0 + ef_0_1_2_0_1_0*x118 + ef_0_1_3_0_1_0*x119 + ef_0_2_0_0_1_0*x120 + ef_0_2_1_0_1_0*x121 + ef_0_2_2_0_1_0*x122 + ef_0_3_0_0_1_0*x123 + ef_0_3_1_0_1_0*x124 + ef_0_4_0_0_1_0*x125 + ef_1_0_1_0_1_0*mr_1_0_1_0_0_0 + ef_1_0_2_0_1_0*x126 + ef_1_0_3_0_1_0*x127 + ef_1_1_0_0_1_0*mr_1_1_0_0_0_0 + ef_1_1_1_0_1_0*mr_1_1_1_0_0_0 + ef_1_1_2_0_1_0*x128 + ef_1_2_0_0_1_0*x129 + ef_1_2_1_0_1_0*x130 + ef_1_3_0_0_1_0*x131 + ef_2_0_0_0_1_0*x132 + ef_2_0_1_0_1_0*x133 + ef_2_0_2_0_1_0*x134 + ef_2_1_0_0_1_0*x135 + ef_2_1_1_0_1_0*x136 + ef_2_2_0_0_1_0*x137 + ef_3_0_0_0_1_0*x138 + ef_3_0_1_0_1_0*x139 + ef_3_1_0_0_1_0*x140 + ef_4_0_0_0_1_0*x141);
+        const double dr_0_0_5 = -rinv2*(9.0*Gamma_z*dr_0_0_4 + 16.0*dr_0_0_3);
+        const double ef_0_0_0_0_0_1 = dr_0_0_1*m1 + dr_0_0_3*t1_0_0_2 + dr_0_0_4*t1_0_0_3 + dr_0_0_5*t1_0_0_4 + dr_0_1_2*t1_0_1_1 + dr_0_1_3*t1_0_1_2 + dr_0_1_4*t1_0_1_3 + dr_0_2_1*t1_0_2_0 + dr_0_2_2*t1_0_2_1 + dr_0_2_3*t1_0_2_2 + dr_0_3_1*t1_0_3_0 + dr_0_3_2*t1_0_3_1 + dr_0_4_1*t1_0_4_0 + dr_1_0_2*t1_1_0_1 + dr_1_0_3*t1_1_0_2 + dr_1_0_4*t1_1_0_3 + dr_1_1_1*t1_1_1_0 + dr_1_1_2*t1_1_1_1 + dr_1_1_3*t1_1_1_2 + dr_1_2_1*t1_1_2_0 + dr_1_2_2*t1_1_2_1 + dr_1_3_1*t1_1_3_0 + dr_2_0_1*t1_2_0_0 + dr_2_0_2*t1_2_0_1 + dr_2_0_3*t1_2_0_2 + dr_2_1_1*t1_2_1_0 + dr_2_1_2*t1_2_1_1 + dr_2_2_1*t1_2_2_0 + dr_3_0_1*t1_3_0_0 + dr_3_0_2*t1_3_0_1 + dr_3_1_1*t1_3_1_0 + dr_4_0_1*t1_4_0_0;
+        const double ef_2_0_0_0_0_1 = x97;
+        const double ef_1_1_0_0_0_1 = x99;
+        const double ef_1_0_1_0_0_1 = x100;
+        const double ef_0_2_0_0_0_1 = x142;
+        const double ef_0_1_1_0_0_1 = x143;
+        const double ef_0_0_2_0_0_1 = dr_0_0_5*t1_0_0_2 + dr_0_1_4*t1_0_1_1 + dr_0_2_3*t1_0_2_0 + dr_1_0_4*t1_1_0_1 + dr_1_1_3*t1_1_1_0 + dr_2_0_3*t1_2_0_0 + x45;
+        const double ef_3_0_0_0_0_1 = x48;
+        const double ef_2_1_0_0_0_1 = x50;
+        const double ef_2_0_1_0_0_1 = x51;
+        const double ef_1_2_0_0_0_1 = x53;
+        const double ef_1_1_1_0_0_1 = x54;
+        const double ef_1_0_2_0_0_1 = x55;
+        const double ef_0_3_0_0_0_1 = x57;
+        const double ef_0_2_1_0_0_1 = x58;
+        const double ef_0_1_2_0_0_1 = x59;
+        const double ef_0_0_3_0_0_1 = x60;
+        const double ef_4_0_0_0_0_1 = x102;
+        const double ef_3_1_0_0_0_1 = x104;
+        const double ef_3_0_1_0_0_1 = x105;
+        const double ef_2_2_0_0_0_1 = x107;
+        const double ef_2_1_1_0_0_1 = x108;
+        const double ef_2_0_2_0_0_1 = x109;
+        const double ef_1_3_0_0_0_1 = x111;
+        const double ef_1_2_1_0_0_1 = x112;
+        const double ef_1_1_2_0_0_1 = x113;
+        const double ef_1_0_3_0_0_1 = x114;
+        const double ef_0_4_0_0_0_1 = x144;
+        const double ef_0_3_1_0_0_1 = x145;
+        const double ef_0_2_2_0_0_1 = x146;
+        const double ef_0_1_3_0_0_1 = x147;
+        const double ef_0_0_4_0_0_1 = dr_0_0_5*m1;
+        const double Vz_17 = -G*(ef_0_0_0_0_0_1*m2 + ef_0_0_2_0_0_1*x115 + ef_0_0_3_0_0_1*x116 + ef_0_0_4_0_0_1*x117 + ef_0_1_1_0_0_1*mr_0_1_1_0_0_0 + ef_0_1_2_0_0_1*x118 + ef_0_1_3_0_0_1*x119 + ef_0_2_0_0_0_1*x120 + ef_0_2_1_0_0_1*x121 + ef_0_2_2_0_0_1*x122 + ef_0_3_0_0_0_1*x123 + ef_0_3_1_0_0_1*x124 + ef_0_4_0_0_0_1*x125 + ef_1_0_1_0_0_1*mr_1_0_1_0_0_0 + ef_1_0_2_0_0_1*x126 + ef_1_0_3_0_0_1*x127 + ef_1_1_0_0_0_1*mr_1_1_0_0_0_0 + ef_1_1_1_0_0_1*mr_1_1_1_0_0_0 + ef_1_1_2_0_0_1*x128 + ef_1_2_0_0_0_1*x129 + ef_1_2_1_0_0_1*x130 + ef_1_3_0_0_0_1*x131 + ef_2_0_0_0_0_1*x132 + ef_2_0_1_0_0_1*x133 + ef_2_0_2_0_0_1*x134 + ef_2_1_0_0_0_1*x135 + ef_2_1_1_0_0_1*x136 + ef_2_2_0_0_0_1*x137 + ef_3_0_0_0_0_1*x138 + ef_3_0_1_0_0_1*x139 + ef_3_1_0_0_0_1*x140 + ef_4_0_0_0_0_1*x141);
+        const double Hz_0 = Vz_0;
+        const double Hz_1 = Vz_1;
+        const double Hz_2 = Vz_2;
+        const double Hz_3 = Vz_3;
+        const double Hz_4 = Vz_4;
+        const double Hz_5 = Vz_5;
+        const double Hz_6 = Vz_6;
+        const double Hz_7 = Vz_7;
+        const double Hz_8 = Vz_8;
+        const double x148 = Gamma_x*P_z;
+        const double x149 = Gamma_y*P_x;
+        const double x150 = Gamma_z*P_y;
+        const double x151 = Gamma_x*P_y;
+        const double x152 = Gamma_y*P_z;
+        const double x153 = Gamma_z*P_x;
+        const double Hz_9 = K1_00*Pi1_x + K1_00*x150 - K1_00*x152 + K1_01*Pi1_y + K1_01*x148 - K1_01*x153 + K1_02*Pi1_z + K1_02*x149 - K1_02*x151;
+        const double Hz_10 = K1_01*Pi1_x + K1_01*x150 - K1_01*x152 + K1_11*Pi1_y + K1_11*x148 - K1_11*x153 + K1_12*Pi1_z + K1_12*x149 - K1_12*x151;
+        const double Hz_11 = K1_02*Pi1_x + K1_02*x150 - K1_02*x152 + K1_12*Pi1_y + K1_12*x148 - K1_12*x153 + K1_22*Pi1_z + K1_22*x149 - K1_22*x151;
+        const double Hz_12 = K2_00*Pi2_x + K2_01*Pi2_y + K2_02*Pi2_z;
+        const double Hz_13 = K2_01*Pi2_x + K2_11*Pi2_y + K2_12*Pi2_z;
+        const double Hz_14 = K2_02*Pi2_x + K2_12*Pi2_y + K2_22*Pi2_z;
+        const double Hz_15 = Hz_10*P_z - Hz_11*P_y + Vz_15;
+        const double Hz_16 = Hz_11*P_x - Hz_9*P_z + Vz_16;
+        const double Hz_17 = -Hz_10*P_x + Hz_9*P_y + Vz_17;
+        const double x154 = 1.0/m1;
+        const double x155 = 1.0/m2;
+        const double Hz_18 = Gamma_y*Hz_11 - Gamma_z*Hz_10 + P_x*x154 + P_x*x155;
+        const double Hz_19 = -Gamma_x*Hz_11 + Gamma_z*Hz_9 + P_y*x154 + P_y*x155;
+        const double Hz_20 = Gamma_x*Hz_10 - Gamma_y*Hz_9 + P_z*x154 + P_z*x155;
+        out[0 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_10*R_20 + Hz_11*R_10 - Hz_13*R_02 + Hz_14*R_01;
+        out[1 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_10*R_21 + Hz_11*R_11 + Hz_12*R_02 - Hz_14*R_00;
+        out[2 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_10*R_22 + Hz_11*R_12 - Hz_12*R_01 + Hz_13*R_00;
+        out[3 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_11*R_00 - Hz_13*R_12 + Hz_14*R_11 + Hz_9*R_20;
+        out[4 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_11*R_01 + Hz_12*R_12 - Hz_14*R_10 + Hz_9*R_21;
+        out[5 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_11*R_02 - Hz_12*R_11 + Hz_13*R_10 + Hz_9*R_22;
+        out[6 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_10*R_00 - Hz_13*R_22 + Hz_14*R_21 - Hz_9*R_10;
+        out[7 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_10*R_01 + Hz_12*R_22 - Hz_14*R_20 - Hz_9*R_11;
+        out[8 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_10*R_02 - Hz_12*R_21 + Hz_13*R_20 - Hz_9*R_12;
+        out[9 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_10*Pi1_z + Hz_11*Pi1_y - Hz_3*R_20 - Hz_4*R_21 - Hz_5*R_22 + Hz_6*R_10 + Hz_7*R_11 + Hz_8*R_12;
+        out[10 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_0*R_20 + Hz_1*R_21 - Hz_11*Pi1_x + Hz_2*R_22 - Hz_6*R_00 - Hz_7*R_01 - Hz_8*R_02 + Hz_9*Pi1_z;
+        out[11 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_0*R_10 - Hz_1*R_11 + Hz_10*Pi1_x - Hz_2*R_12 + Hz_3*R_00 + Hz_4*R_01 + Hz_5*R_02 - Hz_9*Pi1_y;
+        out[12 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_1*R_02 - Hz_13*Pi2_z + Hz_14*Pi2_y + Hz_2*R_01 - Hz_4*R_12 + Hz_5*R_11 - Hz_7*R_22 + Hz_8*R_21;
+        out[13 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_0*R_02 + Hz_12*Pi2_z - Hz_14*Pi2_x - Hz_2*R_00 + Hz_3*R_12 - Hz_5*R_10 + Hz_6*R_22 - Hz_8*R_20;
+        out[14 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_0*R_01 + Hz_1*R_00 - Hz_12*Pi2_y + Hz_13*Pi2_x - Hz_3*R_11 + Hz_4*R_10 - Hz_6*R_21 + Hz_7*R_20;
+        out[15 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_18;
+        out[16 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_19;
+        out[17 * F2BP_O4_RHS_VEC_BLOCK + k] = Hz_20;
+        out[18 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_15;
+        out[19 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_16;
+        out[20 * F2BP_O4_RHS_VEC_BLOCK + k] = -Hz_17;
+    }
+}
+
+/* n states through blocks of F2BP_O4_RHS_VEC_BLOCK (transposed in and out) */
+F2BP_O4_VEC_INLINE void f2bp_o4_rhs_vec_run(long n, const double *restrict z,
+    const double *restrict p, double *restrict out)
+{
+    double zb[F2BP_O4_RHS_NIN * F2BP_O4_RHS_VEC_BLOCK];
+    double ob[F2BP_O4_RHS_NOUT * F2BP_O4_RHS_VEC_BLOCK];
+    long k0;
+    for (k0 = 0; k0 < n; k0 += F2BP_O4_RHS_VEC_BLOCK) {
+        const long m = n - k0 < F2BP_O4_RHS_VEC_BLOCK ? n - k0 : F2BP_O4_RHS_VEC_BLOCK;
+        long k;
+        int i;
+        for (k = 0; k < F2BP_O4_RHS_VEC_BLOCK; ++k) {
+            const double *restrict zk = z + (k0 + (k < m ? k : 0)) * F2BP_O4_RHS_NIN;
+            for (i = 0; i < F2BP_O4_RHS_NIN; ++i) {
+                zb[i * F2BP_O4_RHS_VEC_BLOCK + k] = zk[i];
+            }
+        }
+        f2bp_o4_rhs_vec_block(zb, p, ob);
+        for (k = 0; k < m; ++k) {
+            double *restrict ok = out + (k0 + k) * F2BP_O4_RHS_NOUT;
+            for (i = 0; i < F2BP_O4_RHS_NOUT; ++i) {
+                ok[i] = ob[i * F2BP_O4_RHS_VEC_BLOCK + k];
+            }
+        }
+    }
+}
+
+#ifdef F2BP_O4_VEC_X86
+__attribute__((target("avx2")))
+static void f2bp_o4_rhs_vec_avx2(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o4_rhs_vec_run(n, z, p, out);
+}
+#endif
+
+void f2bp_o4_rhs_vec_baseline(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o4_rhs_vec_run(n, z, p, out);
+}
+
+int f2bp_o4_rhs_vec_isa(void)
+{
+#ifdef F2BP_O4_VEC_X86
+    return __builtin_cpu_supports("avx2") ? 2 : 0;
+#else
+    return 0;
+#endif
+}
+
+void f2bp_o4_rhs_vec(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+#ifdef F2BP_O4_VEC_X86
+    if (__builtin_cpu_supports("avx2")) {
+        f2bp_o4_rhs_vec_avx2(n, z, p, out);
+        return;
+    }
+#endif
+    f2bp_o4_rhs_vec_baseline(n, z, p, out);
+}
+
+/*
  * f2bp_o4_jacobian: out[i*21 + j] = d zdot_i / d z_j (441 outputs)
  * operations: 6863 (3603 mul, 2328 add, 537 sub, 255 neg, 132 div, 8 pow)
  */

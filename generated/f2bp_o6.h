@@ -12,6 +12,8 @@
 #define F2BP_O6_ORDER 6
 #define F2BP_O6_NSTATE 21
 #define F2BP_O6_NPARAMS 187
+/* states per block of the vectorised rhs (f2bp_o6_rhs_vec) */
+#define F2BP_O6_RHS_VEC_BLOCK 4
 #define F2BP_O6_RHS_NIN 21
 #define F2BP_O6_RHS_NOUT 21
 #define F2BP_O6_JACOBIAN_NIN 21
@@ -60,6 +62,12 @@ extern "C" {
 /* zdot = {z, H} (21 inputs, 21 outputs) */
 void f2bp_o6_rhs(const double *z, const double *p, double *out);
 void f2bp_o6_rhs_batch(long n, const double *z, const double *p, double *out);
+/* f2bp_o6_rhs_batch vectorised across states (same results bit for bit), picking the AVX2
+ * instance at run time when the CPU has it; _baseline: the instance of the compiler flags;
+ * _isa: 2 when f2bp_o6_rhs_vec uses AVX2, else 0 */
+void f2bp_o6_rhs_vec(long n, const double *z, const double *p, double *out);
+void f2bp_o6_rhs_vec_baseline(long n, const double *z, const double *p, double *out);
+int f2bp_o6_rhs_vec_isa(void);
 
 /* out[i*21 + j] = d zdot_i / d z_j (21 inputs, 441 outputs) */
 void f2bp_o6_jacobian(const double *z, const double *p, double *out);

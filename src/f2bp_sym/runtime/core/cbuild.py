@@ -1,7 +1,8 @@
 """Compile C sources once into a cached shared library and load it with ctypes.
 
 The system C compiler is used (``$CC`` if set, else ``cc``, ``gcc`` or ``clang`` on the PATH)
-with the portable flags :data:`DEFAULT_FLAGS` (no ``-march``, never ``-ffast-math``); extra flags
+with the portable flags :data:`DEFAULT_FLAGS` (no ``-march``, never ``-ffast-math``; the generated
+``rhs_vec`` picks an AVX2 instance at run time by itself); extra flags
 can be given in ``$F2BP_SYM_CFLAGS`` (e.g. ``-march=native``).  Libraries are cached in
 ``$F2BP_SYM_CACHE`` (default ``$XDG_CACHE_HOME/f2bp_sym`` or ``~/.cache/f2bp_sym``) under a name
 keyed by a SHA-256 of the sources, the headers in the include directories, the flags and the
@@ -86,7 +87,10 @@ __all__ = [
     "SUM_SUFFIX",
 ]
 
-DEFAULT_FLAGS: tuple[str, ...] = ("-O3", "-std=c99", "-fPIC", "-shared")
+#: ``-fno-math-errno``: math functions need not set ``errno`` (nothing reads it), so ``sqrt`` is
+#: an instruction and the generated ``rhs_vec`` loop vectorises; it changes no value (unlike
+#: ``-ffast-math``); ``-std=c99`` keeps GCC from contracting to fused multiply-adds
+DEFAULT_FLAGS: tuple[str, ...] = ("-O3", "-std=c99", "-fno-math-errno", "-fPIC", "-shared")
 LIBS: tuple[str, ...] = ("-lm",)
 
 Source = Path | str | tuple[str, str]
