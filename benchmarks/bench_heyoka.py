@@ -6,6 +6,7 @@ heyoka expression over the earlier ones, then the right-hand sides over them).
 * Parameters: ``heyoka.par[k]`` with k the index into the f2bp parameter vector p (so heyoka
   gets the same 39-vector at run time), or, for :func:`rhs_cfunc` with ``constants``, the
   numeric values of p folded into the expressions.
+* Rationals other than integers are given as doubles (:func:`rationals_as_floats`).
 * ``x**n`` with a state variable x and an integer n >= 3 is given to heyoka as the product
   x*x*x: heyoka's Taylor recurrence for a general power divides by the base, which gives NaN at
   t0 where a component is exactly 0 (Gamma_z = 0 in the Didymos state).  Squares are fine.
@@ -67,8 +68,17 @@ def _symbol_map(hy, spec, scale: np.ndarray | None, params: np.ndarray | None):
     # the straight-line program (potential and Hamiltonian gradient), statement by statement:
     # heyoka receives the same structured equations as the generated code
     for sym, e in spec.program:
-        sd[sym] = hy.from_sympy(e, sd)
+        sd[sym] = hy.from_sympy(rationals_as_floats(e), sd)
     return vars_, sd
+
+
+def rationals_as_floats(e):
+    """``e`` with its non-integer rationals (1/3, 5/16 in the order >= 3 programs) as double
+    floats: heyoka's ``from_sympy`` refuses them (integers and floats pass)."""
+    import sympy
+
+    qs = {q: sympy.Float(float(q), 17) for q in e.atoms(sympy.Rational) if not q.is_Integer}
+    return e.xreplace(qs) if qs else e
 
 
 def rhs_expressions(hy, spec, scale: np.ndarray | None = None,
@@ -77,7 +87,7 @@ def rhs_expressions(hy, spec, scale: np.ndarray | None = None,
     vars_, sd = _symbol_map(hy, spec, scale, params)
     out = []
     for k, e in enumerate(spec.functions["rhs"]):
-        ex = hy.from_sympy(e, sd)
+        ex = hy.from_sympy(rationals_as_floats(e), sd)
         if scale is not None and scale[k] != 1.0:
             ex = ex / float(scale[k])
         out.append(ex)

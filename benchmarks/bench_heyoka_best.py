@@ -358,14 +358,18 @@ def principal_params(order: int):
 
 def rhs_costs(hy, orders: list[int], n: int, rounds: int) -> list[dict[str, Any]]:
     """Batched RHS cost per state (one call over n states, best of ``rounds`` in turns):
-    f2bp C ``rhs`` at principal parameters, and at order 2 heyoka cfunc of the closed-form
-    model and of f2bp's program, each with p as par[] and folded in as constants (single
-    thread)."""
+    f2bp C ``rhs`` at principal parameters (the vectorised kernel ``f2bp_oN_rhs_vec``, its
+    baseline instance and the scalar loop ``f2bp_oN_rhs_batch``), and heyoka cfunc of f2bp's
+    program (and at order 2 of the closed-form model), each with p as par[] and folded in as
+    constants (single thread; compact mode from order 4)."""
+    import ctypes
+
     import bench_heyoka as bh
 
     import f2bp_sym
     from f2bp_sym import contract
     from f2bp_sym.codegen.generate import load_spec
+    from f2bp_sym.runtime.core import backends
 
     rng = np.random.default_rng(12345)
     Z = np.ascontiguousarray(bc.random_states(bc.didymos(1).z0, n, rng))
@@ -375,14 +379,27 @@ def rhs_costs(hy, orders: list[int], n: int, rounds: int) -> list[dict[str, Any]
         P = principal_params(order)
         pv = np.array(P.vector)
         pv.flags.writeable = False
+        info: dict[str, Any] = {"order": order, "build_s": {}, "ops": {}}
         fns: dict[str, Any] = {
             "f2bp C rhs": lambda pv=pv: f2bp_sym.rhs(Z, pv, backend="c"),
         }
-        info: dict[str, Any] = {"order": order, "build_s": {}, "ops": {}}
+        # the same program one state at a time (f2bp_oN_rhs_batch) and the vectorised
+        # kernel's baseline instance (no AVX2): what the structure-of-arrays kernel gains
+        be = backends.get_backend(order, "c")
+        if isinstance(be, backends.CBackend):
+            out = np.empty_like(Z)
+            for label, sym in (("f2bp C rhs, scalar loop", "batch"),
+                               ("f2bp C rhs, vectorised baseline (no AVX2)", "vec_baseline")):
+                cfn = getattr(be.lib, f"f2bp_o{order}_rhs_{sym}")
+                args = (ctypes.c_long(n), ctypes.c_void_p(Z.ctypes.data),
+                        ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(out.ctypes.data))
+                fns[label] = lambda cfn=cfn, args=args: cfn(*args)
+            info["vec_isa"] = be.vec_isa
         src = bc.ROOT / "generated" / f"f2bp_o{order}.c"
         info["ops"].update(c_ops(src, [f"f2bp_o{order}_rhs"]))
-        # heyoka's from_sympy takes no rationals like 1/3 (the order >= 3 programs have them)
-        if hy is not None and order == 2:
+        # heyoka's from_sympy takes no rationals like 1/3 (the order >= 3 programs have them):
+        # bench_heyoka gives them as doubles
+        if hy is not None:
             hy.set_nthreads(1)
             spec = load_spec(bc.ROOT / "generated" / f"expressions_o{order}.json")
             models = []

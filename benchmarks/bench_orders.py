@@ -9,6 +9,7 @@ order), with the term count of a direct inertia-integral sum for comparison.
 
 from __future__ import annotations
 
+import ctypes
 import subprocess
 import tempfile
 import time
@@ -105,6 +106,22 @@ def run(orders: list[int], n_states: int, quick: bool) -> dict[str, Any]:
                            repeat=3 if quick else 9)
         row["rhs_ns_per_state"] = tb.best / n_states * 1e9
         row["rhs_ns_median"] = tb.median / n_states * 1e9
+        # the same program one state at a time (f2bp_oN_rhs_batch), in turns with the batched
+        # rhs above (the vectorised kernel f2bp_oN_rhs_vec)
+        be = backends.get_backend(order, "c")
+        if isinstance(be, backends.CBackend):
+            pv = np.ascontiguousarray(p.vector, dtype=np.float64)
+            out = np.empty_like(zc)
+            cfn = getattr(be.lib, f"f2bp_o{order}_rhs_batch")
+            args = (ctypes.c_long(n_states), ctypes.c_void_p(zc.ctypes.data),
+                    ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(out.ctypes.data))
+            tims = bc.time_interleaved({"vec": lambda pv=pv, zc=zc: fb.rhs(zc, pv, backend="c"),
+                                        "scalar": lambda cfn=cfn, args=args: cfn(*args)},
+                                       3 if quick else 9)
+            row["rhs_ns_per_state"] = min(row["rhs_ns_per_state"],
+                                          tims["vec"].best / n_states * 1e9)
+            row["rhs_scalar_ns_per_state"] = tims["scalar"].best / n_states * 1e9
+            row["rhs_vec_isa"] = be.vec_isa
         rows.append(row)
         bc.log(f"  order {order}: export {row['export_s']:.1f} s, render {row['render_s']:.1f} s, "
                f"compile {row['compile_s']:.1f} s, rhs {row['ops'].get(f'f2bp_o{order}_rhs')} "

@@ -48,9 +48,13 @@ def _targets(R: dict[str, Any]) -> str:
         nat = r1.get("native")
         if h is not None:
             ratio = _ns(c, n) / _ns(h, n)
+            sl = _rhs_row(r1, "c_scalar")
             lim = (f"Generated C: {c.get('c_ops', '?')} ops per state (the order-2 potential "
-                   f"program and zdot = B(z) grad H, one SymPy CSE), scalar code (portable "
-                   f"flags, no `-march`: SSE2, one state at a time); heyoka (given the same "
+                   f"program and zdot = B(z) grad H, one SymPy CSE), vectorised across states "
+                   f"(`f2bp_o2_rhs_vec`: blocks of 4 states in structure-of-arrays form, the "
+                   f"AVX2 instance chosen at run time"
+                   + (f"; the scalar loop costs {_ns(sl, n):.0f} ns/state" if sl else "")
+                   + f"); heyoka (given the same "
                    f"program statement by statement): {h['ops']['total']} ops in its "
                    f"decomposition, JIT for this CPU, {r1['heyoka'].get('simd', '?')} "
                    f"states per SIMD lane group.")
@@ -64,6 +68,13 @@ def _targets(R: dict[str, Any]) -> str:
                         f"entries drop out): {_ns(hc, n):.0f} ns/state "
                         f"({_ns(c, n) / _ns(hc, n):.2f}x C's cost).")
             med = c["batch"]["median"] / h["batch"]["median"]
+            if hc is not None:
+                rc = _ns(c, n) / _ns(hc, n)
+                rows.append(["batched C RHS cost per state <= 0.5x heyoka cfunc (p as par[]) "
+                             "and <= heyoka cfunc with p as constants (issue 15)",
+                             f"C/heyoka par[] = {ratio:.2f}, C/heyoka constants = {rc:.2f}",
+                             _yes(ratio <= 0.5 and rc <= 1.0), "order 2 here; orders 4 and 6: "
+                             "section 8 (RHS cost per state)"])
             rows.append(["batched C RHS cost per state <= heyoka cfunc (p as par[])",
                          f"C {_ns(c, n):.0f} ns vs heyoka {_ns(h, n):.0f} ns per state (best "
                          f"of {c['batch']['repeats']}"
@@ -607,6 +618,14 @@ def _ensemble(r4: dict[str, Any]) -> str:
               "section 2).\n\n")
 
 
+def _fmt_ns(v: float | None) -> str:
+    return "-" if v is None else f"{v:.0f}"
+
+
+def _per_op(ns: float | None, ops: int | None) -> str:
+    return "-" if ns is None or not ops else f"{ns / ops:.3f}"
+
+
 def _orders(r5: dict[str, Any]) -> str:
     rows = []
     base = r5["rows"][0]
@@ -617,6 +636,9 @@ def _orders(r5: dict[str, Any]) -> str:
                      ops.get(f"f2bp_o{o}_potential"), r["direct_terms"],
                      f"{r['rhs_ns_per_state']:.0f}",
                      f"{r['rhs_ns_per_state'] / base['rhs_ns_per_state']:.2f}",
+                     _fmt_ns(r.get("rhs_scalar_ns_per_state")),
+                     _per_op(r["rhs_ns_per_state"], ops.get(f"f2bp_o{o}_rhs")),
+                     _per_op(r.get("rhs_scalar_ns_per_state"), ops.get(f"f2bp_o{o}_rhs")),
                      f"{r['export_s']:.1f}", f"{r['render_s']:.1f}", f"{r['compile_s']:.1f}",
                      r["c_lines"], "yes" if r["identical"] else "**no**"])
     return ("## 5. Cost and generation time against the order of the mutual potential\n\n"
@@ -624,12 +646,16 @@ def _orders(r5: dict[str, Any]) -> str:
             "parameters: the scenario's homogeneous ellipsoids), best of repeats; export = "
             "potential program + JSON, render = CSE and printing of all six functions (C and "
             "NumPy), compile = `" + (r5["rows"][0].get("compile_cmd") or "") + "` of the "
-            "order's C file alone. 'direct terms' counts the terms of a direct double sum over "
+            "order's C file alone. 'RHS' is the batched `rhs` (the generated kernel vectorised "
+            "across states, `f2bp_oN_rhs_vec`), 'scalar loop' the same program one state at a "
+            "time (`f2bp_oN_rhs_batch`), timed in turns; ns/op = ns/state over the rhs "
+            "operations. 'direct terms' counts the terms of a direct double sum over "
             "the multi-index pairs of the expansion (each an R-polynomial of degree |b| times "
             "the integrals; it grows roughly like N^12): what a generator that expands the "
             "potential fully would print.\n\n"
             + _table(["order", "rhs ops", "jacobian ops", "potential ops", "direct terms",
-                      "RHS ns/state", "vs order 2", "export (s)", "render (s)", "compile (s)",
+                      "RHS ns/state", "vs order 2", "scalar loop ns/state",
+                      "ns/op", "scalar ns/op", "export (s)", "render (s)", "compile (s)",
                       "C lines", "identical to generated/"], rows) + "\n")
 
 

@@ -52,6 +52,31 @@ def run(setup: bc.Setup, n_states: int, hy: Any, quick: bool = False,
     bc.log(f"  f2bp C: {tb.best / n_states * 1e9:.0f} ns/state batched, "
            f"{ts.best * 1e6:.2f} us scalar")
 
+    # ---- f2bp C, the same program one state at a time (f2bp_o2_rhs_batch) and the vectorised
+    # kernel's baseline instance (f2bp_o2_rhs_vec_baseline, no AVX2): what vectorising gains
+    import ctypes
+
+    from f2bp_sym.runtime.core import backends
+
+    be = backends.get_backend(2, "c")
+    if isinstance(be, backends.CBackend):
+        pv = np.ascontiguousarray(p, dtype=np.float64)
+        for key, sym, label in (("c_scalar", "batch", "f2bp C, scalar loop (`f2bp_o2_rhs_batch`)"),
+                                ("c_baseline", "vec_baseline",
+                                 "f2bp C, vectorised, baseline instance (no AVX2)")):
+            cfn = getattr(be.lib, f"f2bp_o2_rhs_{sym}")
+            outc = np.empty_like(Z)
+            args = (ctypes.c_long(n_states), ctypes.c_void_p(Z.ctypes.data),
+                    ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(outc.ctypes.data))
+            cfn(*args)
+            fast[key] = lambda cfn=cfn, args=args: cfn(*args)
+            tb = bc.time_calls(fast[key], repeat=rep_fast)
+            rows.append({"name": label, "key": key, "build_s": 0.0, "batch": tb.as_dict(),
+                         "scalar": ts.as_dict(), "dev": _max_dev(outc, ref),
+                         "build_what": "in the library above"})
+            bc.log(f"  {label}: {tb.best / n_states * 1e9:.0f} ns/state batched")
+        rows[0]["vec_isa"] = be.vec_isa
+
     # ---- f2bp NumPy
     t_build, _ = bc.wall(lambda: f2bp_sym.rhs(z1, P, backend="numpy"))
     out = f2bp_sym.rhs(Z, P, backend="numpy")
