@@ -393,7 +393,7 @@ def rhs_costs(hy, orders: list[int], n: int, rounds: int) -> list[dict[str, Any]
                 cfn = getattr(be.lib, f"f2bp_o{order}_rhs_{sym}")
                 args = (ctypes.c_long(n), ctypes.c_void_p(Z.ctypes.data),
                         ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(out.ctypes.data))
-                fns[label] = lambda cfn=cfn, args=args: cfn(*args)
+                fns[label] = lambda cfn=cfn, args=args, out=out: cfn(*args)
             info["vec_isa"] = be.vec_isa
         src = bc.ROOT / "generated" / f"f2bp_o{order}.c"
         info["ops"].update(c_ops(src, [f"f2bp_o{order}_rhs"]))

@@ -116,7 +116,7 @@ def run(orders: list[int], n_states: int, quick: bool) -> dict[str, Any]:
             args = (ctypes.c_long(n_states), ctypes.c_void_p(zc.ctypes.data),
                     ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(out.ctypes.data))
             tims = bc.time_interleaved({"vec": lambda pv=pv, zc=zc: fb.rhs(zc, pv, backend="c"),
-                                        "scalar": lambda cfn=cfn, args=args: cfn(*args)},
+                                        "scalar": lambda cfn=cfn, args=args, out=out: cfn(*args)},
                                        3 if quick else 9)
             row["rhs_ns_per_state"] = min(row["rhs_ns_per_state"],
                                           tims["vec"].best / n_states * 1e9)

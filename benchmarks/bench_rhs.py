@@ -69,7 +69,8 @@ def run(setup: bc.Setup, n_states: int, hy: Any, quick: bool = False,
             args = (ctypes.c_long(n_states), ctypes.c_void_p(Z.ctypes.data),
                     ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(outc.ctypes.data))
             cfn(*args)
-            fast[key] = lambda cfn=cfn, args=args: cfn(*args)
+            # outc in the closure: args hold raw pointers into it (it must stay alive)
+            fast[key] = lambda cfn=cfn, args=args, outc=outc: cfn(*args)
             tb = bc.time_calls(fast[key], repeat=rep_fast)
             rows.append({"name": label, "key": key, "build_s": 0.0, "batch": tb.as_dict(),
                          "scalar": ts.as_dict(), "dev": _max_dev(outc, ref),
