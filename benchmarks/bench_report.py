@@ -100,6 +100,7 @@ def _targets(R: dict[str, Any]) -> str:
                      f"({lam['scalar']['best'] / c['scalar']['best']:.0f}x, mostly call "
                      f"overhead on the C side)."])
     r2 = R.get("integrate")
+    c_ops = (R.get("rhs") or {"rows": [{}]})["rows"][0].get("c_ops")  # section 1, if run
     if r2:
         hd = r2["headline"]
         f, sn, sc = hd["f2bp"], hd["scipy_numpy"], hd["scipy_c"]
@@ -110,7 +111,7 @@ def _targets(R: dict[str, Any]) -> str:
                      f"{fmt(f['wall'])} s vs {fmt(sn['wall'])} s: {ratio:.0f}x (vs solve_ivp "
                      f"with the C RHS: {ratio_c:.0f}x)", _yes(ratio >= 100),
                      f"solve_ivp pays {sn['wall'] / sn['nfev'] * 1e6:.0f} us per NumPy RHS call "
-                     f"(NumPy overhead on ~{R['rhs']['rows'][0].get('c_ops') or '?'} "
+                     f"(NumPy overhead on ~{c_ops or '?'} "
                      f"operations) plus its Python step loop; "
                      f"with the C RHS (~{sc['wall'] / sc['nfev'] * 1e6:.0f} us per RHS "
                      f"evaluation incl. its step overhead) the Python loop is what is left."])
