@@ -56,9 +56,9 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _fill_from(R: dict, previous: Path, keys: dict[str, str], ran: str) -> None:
-    """Take the sections not run now from the pickled results of an earlier run, and say so
-    in the notes (with that run's date and load averages)."""
+def _fill_from(R: dict, previous: Path, keys: dict[str, str], ran: str) -> str:
+    """Take the sections not in ``ran`` from the pickled results of an earlier run, and say so
+    in the notes (with that run's date and load averages); returns the sections taken."""
     old = pickle.loads(previous.read_bytes())
     taken = [n for n, k in keys.items() if n not in ran and k in old]
     for n in taken:
@@ -68,9 +68,9 @@ def _fill_from(R: dict, previous: Path, keys: dict[str, str], ran: str) -> None:
             f"sections {', '.join(taken)} are from an earlier run of this script on "
             f"{old.get('date')} (load averages {old.get('load_start')} at its start, "
             f"{old.get('load_end')} at its end; its notes: "
-            f"{'; '.join(old.get('notes', [])) or 'none'}); "
-            f"sections {', '.join(n for n in keys if n in ran)} from this run. Every table's "
-            "ratios are from the one run that measured it.")
+            f"{'; '.join(old.get('notes', [])) or 'none'}). Every table's ratios are from the "
+            "one run that measured it.")
+    return "".join(taken)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,10 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sections", default="123456789", help="which sections to run, e.g. 12")
     ap.add_argument("--keep", type=Path, default=None,
                     help="after each section, save the results so far to this file (pickle)")
-    ap.add_argument("--previous", type=Path, default=None,
+    ap.add_argument("--previous", type=Path, action="append", default=[],
                     help="a --keep file of an earlier run: the sections not run now are taken "
                          "from it (each table keeps the ratios of the run that measured it; "
-                         "the report names which sections came from which run)")
+                         "the report names which sections came from which run); repeatable, "
+                         "the first file that has a section gives it")
     a = ap.parse_args(argv)
 
     t_start = time.perf_counter()
@@ -207,8 +208,11 @@ def main(argv: list[str] | None = None) -> int:
     R["total_s"] = time.perf_counter() - t_start
     if a.keep is not None:
         _atomic_write_bytes(a.keep, pickle.dumps(R))
-    if a.previous is not None:
-        _fill_from(R, a.previous, SECTION_KEYS, a.sections)
+    ran = a.sections
+    if a.previous:
+        R["notes"].append(f"sections {', '.join(a.sections)} are from this run.")
+    for prev in a.previous:
+        ran += _fill_from(R, prev, SECTION_KEYS, ran)
     import bench_report
 
     text = bench_report.render(R)
