@@ -83,13 +83,15 @@ def run(orders: list[int], n_states: int, quick: bool) -> dict[str, Any]:
             # compile the order's C file alone with the runtime's flags
             src = tmp / f"f2bp_o{order}.c"
             flags = [f for f in cbuild.DEFAULT_FLAGS if f != "-shared"]
-            cmd = [*cbuild.find_compiler(), *flags, "-c", src.name, "-o", "o.o"]
+            # (the contract header the file includes is in generated/)
+            cmd = [*cbuild.find_compiler(), *flags, f"-I{gen_dir}", "-c", src.name, "-o", "o.o"]
             t0 = time.perf_counter()
             res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
             row["compile_s"] = time.perf_counter() - t0
             row["compile_cmd"] = " ".join(cmd)
             if res.returncode:
                 row["compile_error"] = res.stderr[-2000:]
+                bc.log(f"  order {order}: compile FAILED: {res.stderr[-500:]}")
         row["ops"] = _ops(gen_dir / f"f2bp_o{order}.c")
         row["direct_terms"] = _direct_terms(order)
         # RHS cost: order-N parameters from ellipsoid integrals of the Didymos scenario bodies

@@ -155,10 +155,12 @@ def _targets(R: dict[str, Any]) -> str:
                          "(section 5), not with the fully expanded polynomial."])
         top = max(by)
         g = by[top]["export_s"] + by[top]["render_s"]
+        cc = ("failed" if by[top].get("compile_error")
+              else f"{by[top]['compile_s']:.1f} s")
         rows.append(["order 6 generates in under 10 minutes on 2 cores (issue 5)",
                      f"order {top}: export {by[top]['export_s']:.1f} s + render "
-                     f"{by[top]['render_s']:.1f} s = {g:.1f} s; C compile "
-                     f"{by[top]['compile_s']:.1f} s", _yes(g < 600) if top >= 6 else "n/a",
+                     f"{by[top]['render_s']:.1f} s = {g:.1f} s; C compile {cc}",
+                     _yes(g < 600) if top >= 6 else "n/a",
                      "CSE of the largest function (the jacobian, with the Hessian program) "
                      "dominates rendering; the compile time of the big straight-line C "
                      "functions is paid once per machine (library cache)."])
@@ -708,7 +710,8 @@ def _orders(r5: dict[str, Any]) -> str:
                      _fmt_ns(r.get("rhs_scalar_ns_per_state")),
                      _per_op(r["rhs_ns_per_state"], ops.get(f"f2bp_o{o}_rhs")),
                      _per_op(r.get("rhs_scalar_ns_per_state"), ops.get(f"f2bp_o{o}_rhs")),
-                     f"{r['export_s']:.1f}", f"{r['render_s']:.1f}", f"{r['compile_s']:.1f}",
+                     f"{r['export_s']:.1f}", f"{r['render_s']:.1f}",
+                     "**failed**" if r.get("compile_error") else f"{r['compile_s']:.1f}",
                      r["c_lines"], "yes" if r["identical"] else "**no**"])
     return ("## 5. Cost and generation time against the order of the mutual potential\n\n"
             f"Batched C RHS over {r5['n_states']} random Didymos-like states (order-N "
