@@ -800,9 +800,13 @@ def render(R: dict[str, Any]) -> str:
     parts = [
         "# f2bp-sym benchmarks\n\n",
         f"Written by `benchmarks/run_all.py` ({'quick smoke run' if R['quick'] else 'full run'})"
-        f" on {R['date']}; the whole run took {R['total_s']:.0f} s. Every number and ratio "
-        "below was measured in this one run (the only exception is marked \"one-off trial\")."
-        " Regenerate with `make bench`.\n\n",
+        f" on {R['date']}; the whole run took {R['total_s']:.0f} s. "
+        + ("Every number and ratio below was measured in this one run (the only exception is "
+           "marked \"one-off trial\")." if not R.get("merged_runs") else
+           "The sections come from more than one run (which: the notes below); every section's "
+           "numbers and ratios were measured in one run (the only exception is marked "
+           "\"one-off trial\").")
+        + " Regenerate with `make bench`.\n\n",
     ]
     if R.get("notes"):
         parts.append("".join(f"- {n}\n" for n in R["notes"]) + "\n")

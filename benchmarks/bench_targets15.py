@@ -52,9 +52,11 @@ def equal_accuracy_rows(hb: dict[str, Any]) -> list[list[str]]:
     return rows
 
 
-def _best(ns: dict[str, float], *words: str) -> tuple[str, float] | None:
-    """The cheapest implementation whose label contains every word."""
-    hits = [(k, v) for k, v in ns.items() if all(w in k for w in words)]
+def _best(ns: dict[str, float], peer: str, *words: str) -> tuple[str, float] | None:
+    """The cheapest implementation of ``peer`` (its label's first word) whose label contains
+    every word."""
+    hits = [(k, v) for k, v in ns.items()
+            if k.split()[0] == peer and all(w in k for w in words)]
     return min(hits, key=lambda kv: kv[1]) if hits else None
 
 

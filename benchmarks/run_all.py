@@ -65,7 +65,8 @@ def _fill_from(R: dict, previous: Path, keys: dict[str, str], ran: str) -> str:
         R[keys[n]] = old[keys[n]]
     if taken:
         R["notes"].append(
-            f"sections {', '.join(taken)} are from an earlier run of this script on "
+            f"section{'s' if len(taken) > 1 else ''} {', '.join(taken)} "
+            f"{'are' if len(taken) > 1 else 'is'} from an earlier run of this script on "
             f"{old.get('date')} (load averages {old.get('load_start')} at its start, "
             f"{old.get('load_end')} at its end; its notes: "
             f"{'; '.join(old.get('notes', [])) or 'none'}). Every table's ratios are from the "
@@ -210,7 +211,10 @@ def main(argv: list[str] | None = None) -> int:
         _atomic_write_bytes(a.keep, pickle.dumps(R))
     ran = a.sections
     if a.previous:
-        R["notes"].append(f"sections {', '.join(a.sections)} are from this run.")
+        R["merged_runs"] = True
+        R["notes"].append(f"section{'s' if len(a.sections) > 1 else ''} "
+                          f"{', '.join(a.sections)} {'are' if len(a.sections) > 1 else 'is'} "
+                          "from this run.")
     for prev in a.previous:
         ran += _fill_from(R, prev, SECTION_KEYS, ran)
     import bench_report
