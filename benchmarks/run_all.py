@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
 
         if a.quick:
             return bench_ensemble_dask.run(hy, samples=4, chunk=2, peer_samples=4, quick=True)
-        return bench_ensemble_dask.run(hy, samples=64, chunk=8, peer_samples=32)
+        return bench_ensemble_dask.run(hy, samples=256, chunk=32, peer_samples=32)
 
     section("9ensemble_dask", "9 (ensemble on Dask)", s9)
 
