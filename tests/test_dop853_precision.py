@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from oracles.kepler_c import kepler_source
 
 from f2bp_sym.runtime.core import cabi
 from f2bp_sym.runtime.core import steppers as S
@@ -27,20 +28,7 @@ pytestmark = pytest.mark.skipif(
 
 ROOT = Path(__file__).resolve().parents[1]
 
-KEPLER_C = r"""
-#include <math.h>
-void f2bp_prec_kepler(const double *y, const double *p, double *out);
-/* Kepler problem in Cartesian coordinates, mu = p[0] */
-void f2bp_prec_kepler(const double *y, const double *p, double *out)
-{
-    const double r2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2], r3 = r2 * sqrt(r2);
-    int i;
-    for (i = 0; i < 3; ++i) {
-        out[i] = y[3 + i];
-        out[3 + i] = -p[0] * y[i] / r3;
-    }
-}
-"""
+KEPLER_C = kepler_source("f2bp_prec_kepler")
 
 
 @pytest.fixture(scope="module")

@@ -12,6 +12,7 @@ import shutil
 import numpy as np
 import pytest
 from oracles import analytic
+from oracles.kepler_c import kepler_source
 
 import f2bp_sym
 from f2bp_sym import contract
@@ -23,20 +24,7 @@ pytestmark = pytest.mark.skipif(
     shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
 )
 
-KEPLER_C = r"""
-#include <math.h>
-void f2bp_gbsd_test_kepler(const double *y, const double *p, double *out);
-/* Kepler problem in Cartesian coordinates, mu = p[0] */
-void f2bp_gbsd_test_kepler(const double *y, const double *p, double *out)
-{
-    const double r2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2], r3 = r2 * sqrt(r2);
-    int i;
-    for (i = 0; i < 3; ++i) {
-        out[i] = y[3 + i];
-        out[3 + i] = -p[0] * y[i] / r3;
-    }
-}
-"""
+KEPLER_C = kepler_source("f2bp_gbsd_test_kepler")
 
 
 @pytest.fixture(scope="module")

@@ -24,26 +24,14 @@ import math
 import numpy as np
 import pytest
 from conftest import require_c_compiler
+from oracles.kepler_c import kepler_source
 from scipy.integrate import solve_ivp
 
 import f2bp_sym
 from f2bp_sym.runtime.core import cabi
 from f2bp_sym.runtime.core import steppers as S
 
-KEPLER_C = r"""
-#include <math.h>
-void f2bp_behaviour_kepler(const double *y, const double *p, double *out);
-/* Kepler problem in Cartesian coordinates, mu = p[0] */
-void f2bp_behaviour_kepler(const double *y, const double *p, double *out)
-{
-    const double r2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2], r3 = r2 * sqrt(r2);
-    int i;
-    for (i = 0; i < 3; ++i) {
-        out[i] = y[3 + i];
-        out[3 + i] = -p[0] * y[i] / r3;
-    }
-}
-"""
+KEPLER_C = kepler_source("f2bp_behaviour_kepler")
 
 
 @pytest.fixture(scope="module")
