@@ -285,7 +285,8 @@ def integrate(hy, setups: list[dict[str, Any]], quick: bool,
         S["ref"] = reference(hy, S)
         bc.log(f"  {S['label']}: reference {time.perf_counter() - t0:.1f} s")
     rep = 1 if quick else 3
-    hy_tols = [1e-14] if quick else [1e-13, 1e-14, 1e-15]
+    # down to heyoka's default tolerance (machine epsilon) and below: its best accuracy
+    hy_tols = [1e-14] if quick else [1e-13, 1e-14, 1e-15, float(np.finfo(float).eps), 1e-16]
     runs: dict[str, list] = {S["label"]: [] for S in setups}
     v, rhs, _ = heyoka_system(hy)
     sys_ = list(zip(v, rhs, strict=True))
