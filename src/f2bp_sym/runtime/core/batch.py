@@ -9,6 +9,14 @@ the per-state Python work (one Integrator, the chunked stepping loop, one Soluti
 A state that fails (non-finite values, ``max_steps``, step too small, a collision at
 ``min_separation``) has its status recorded and NaN rows from the first output it did not
 reach; the others are not affected.
+
+With dop853 the states are stepped in lockstep (``csrc/f2bp_dop853_lockstep.c``) when the
+generated code has the vectorised rhs with per-state parameters (``f2bp_oN_rhs_vecp``) and
+``reconstruct`` is off: every state keeps its own steps, error control, outputs and events,
+but the stage evaluations of all the states stepping are done in one call of the vectorised
+kernel (the same values bit for bit, so still the bytes of ``simulate``).  gbs, rk4,
+``reconstruct`` (no vectorised ``rhs_attitude``) and ``lockstep=False`` step the states one
+after the other (:attr:`BatchSolution.path` says which ran).
 """
 
 from __future__ import annotations
@@ -55,7 +63,8 @@ class BatchSolution:
     ``status`` (M,): the status names (:data:`f2bp_sym.contract.STATUS_CODES`, with
     ``"collision"`` for a stop at ``min_separation``); ``n_out`` (M,): outputs reached;
     ``stats``: ``nfev``, ``nsteps``, ``naccept``, ``nreject`` (M,) integer arrays and
-    ``t_reached`` (M,)."""
+    ``t_reached`` (M,); ``path``: ``"lockstep"`` or ``"per-state"`` (how the states were
+    stepped, see the module docstring)."""
 
     t: np.ndarray
     y: np.ndarray
@@ -63,6 +72,7 @@ class BatchSolution:
     n_out: np.ndarray
     stats: dict[str, np.ndarray]
     method: str
+    path: str = "per-state"
 
     @property
     def z(self) -> np.ndarray:
@@ -118,7 +128,8 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
                    rtol: float | None = None, atol: Any = None, h: float | None = None,
                    t0: float | None = None, reconstruct: bool = False,
                    min_separation: float | None = None, precision: str = "auto",
-                   sequence: str = "romberg", max_steps: int = 10_000_000) -> BatchSolution:
+                   sequence: str = "romberg", max_steps: int = 10_000_000,
+                   lockstep: bool = True) -> BatchSolution:
     """Integrate the states ``Z0`` (M, 21) over ``t_eval`` in one C call per batch.
 
     ``P``: one :class:`~.params.Params` (or parameter vector) for all states, or M of them (a
@@ -127,7 +138,9 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
     ``t0`` (default ``t_eval[0]``), ``reconstruct`` (integrate R1 too, from the identity),
     ``min_separation`` (a distance: status ``"collision"`` where ``|Gamma|`` falls to it),
     ``precision``, ``sequence``, ``max_steps``: as :func:`f2bp_sym.simulate` (the state i's
-    rows are bitwise those of ``simulate(Z0[i], P[i], t_eval, ...)``). Returns a
+    rows are bitwise those of ``simulate(Z0[i], P[i], t_eval, ...)``). ``lockstep``: step the
+    states of dop853 in lockstep where it applies (module docstring; False: one after the
+    other, the same results). Returns a
     :class:`BatchSolution`. Errors name the bad argument (``Z0[3]``, ``P[1]``, ...)."""
     if method not in BATCH_METHODS:
         raise F2BPInputError(f"method must be one of {BATCH_METHODS} for simulate_batch, got "
@@ -197,9 +210,13 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
     fn = be.rhs_attitude_ptr if reconstruct else be.rhs_ptr
     Y0 = np.concatenate([Z, np.tile(np.eye(3).ravel(), (M, 1))], axis=1) if reconstruct else Z
     setting = precision if method == "dop853" else sequence if method == "gbs" else None
+    if not isinstance(lockstep, bool):
+        raise F2BPInputError(f"lockstep must be True or False, got {lockstep!r}")
+    vec_fn = getattr(be, "rhs_vecp_ptr", None) if (
+        lockstep and method == "dop853" and not reconstruct) else None
     bs = BatchStepper(be.lib, fn, prow, Y0, t0, method=method, rtol=rtol_v, atol=atol_v,
                       h=h or 0.0, setting=setting, events=events if events[0:1] and
-                      events[0] else None)
+                      events[0] else None, vec_fn=vec_fn)
     idx = np.arange(M)
     t_now, _ = bs.current()
     t_end = np.full(M, float(t_eval[-1]))
@@ -233,4 +250,4 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
     for i in range(M):  # rows a stopped state did not reach stay NaN
         yout[i, done[i]:] = np.nan
     return BatchSolution(t=t_eval, y=yout, status=names, n_out=done.copy(), stats=stats,
-                         method=method)
+                         method=method, path="per-state" if vec_fn is None else "lockstep")

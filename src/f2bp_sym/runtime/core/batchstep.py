@@ -39,12 +39,17 @@ class BatchStepper:
     (dop853/gbs) or ``h`` (rk4); ``setting``: the dop853 precision (``"auto"``, ``"plain"``,
     ``"compensated"``) or the gbs sequence (``"romberg"``, ...); ``events``: None, or M
     sequences of the same length of objects with the fields of :class:`~.steppers.EventSpec`
-    (state i's events; the same kinds and ``terminal`` flags for every state)."""
+    (state i's events; the same kinds and ``terminal`` flags for every state); ``vec_fn``
+    (dop853 only): the address of the same right-hand side vectorised across states with one
+    parameter row per state (``f2bp_oN_rhs_vecp``, ``CBackend.rhs_vecp_ptr``): the states are
+    then stepped in lockstep by ``f2bp_batch_run_vec`` (the stage evaluations of all of them in
+    one call of ``vec_fn``; the same bytes as one state at a time), else one after the other."""
 
     def __init__(self, lib: ctypes.CDLL, fn: int, P: Any, Y0: Any, t0: Any, *, method: str,
                  rtol: float = 0.0, atol: Any = 0.0, h0: float = 0.0, h: float = 0.0,
                  setting: str | None = None,
-                 events: Sequence[Sequence[Any]] | None = None) -> None:
+                 events: Sequence[Sequence[Any]] | None = None,
+                 vec_fn: int | None = None) -> None:
         if method not in cabi.BATCH_METHODS:
             raise F2BPInputError(f"method must be one of {tuple(cabi.BATCH_METHODS)} for the "
                                  f"batched driver, got {method!r}")
@@ -64,6 +69,10 @@ class BatchStepper:
             raise ValueError(f"P must have shape (np,) or ({self.size}, np), got {P.shape}")
         self._P = P
         self._fn = fn
+        if vec_fn is not None and method != "dop853":
+            raise ValueError(f"vec_fn (lockstep stepping) is for dop853 only, got {method!r}")
+        #: the vectorised rhs of the lockstep path, or None (states stepped one by one)
+        self.vec_fn = vec_fn
         self._wsize = int(self._lib.f2bp_batch_work_size(self._code, self.dim))
         self._work = np.zeros((self.size, max(self._wsize, 1)))
         #: the f2bp_stats of every state (a structured array with the C struct's layout)
@@ -177,17 +186,26 @@ class BatchStepper:
                                  f"shape ({self.size},)")
         todo = np.ascontiguousarray(idx, dtype=np.int64)
         ev = self._events is not None
+        if np.unique(todo).size != todo.size:
+            raise ValueError("idx: every state may appear only once")
         while todo.size:
-            st = self._lib.f2bp_batch_run(
-                self._code, self.dim, todo.size, _addr(todo), _addr(self._work), self._wsize,
-                self._fn, _addr(self._P), self._p_stride, self._atol_stride, _addr(t_eval),
-                t_stride, _addr(nout), _addr(yout), yout.shape[1], _addr(done), _addr(t_end),
-                _addr(hmax), _addr(step_limit), ctypes.byref(self._opt),
-                ctypes.addressof(self._events) if ev else None,
-                _addr(self._hit_buf) if ev else None, _addr(self._hit_y) if ev else None,
-                _addr(self.stats))
+            common = (_addr(self._work), self._wsize, self._fn)
+            rest = (_addr(self._P), self._p_stride, self._atol_stride, _addr(t_eval),
+                    t_stride, _addr(nout), _addr(yout), yout.shape[1], _addr(done),
+                    _addr(t_end), _addr(hmax), _addr(step_limit), ctypes.byref(self._opt),
+                    ctypes.addressof(self._events) if ev else None,
+                    _addr(self._hit_buf) if ev else None, _addr(self._hit_y) if ev else None,
+                    _addr(self.stats))
+            if self.vec_fn is not None:
+                name = "f2bp_batch_run_vec"
+                st = self._lib.f2bp_batch_run_vec(self.dim, todo.size, _addr(todo), *common,
+                                                  self.vec_fn, *rest)
+            else:
+                name = "f2bp_batch_run"
+                st = self._lib.f2bp_batch_run(self._code, self.dim, todo.size, _addr(todo),
+                                              *common, *rest)
             if st != cabi.SUCCESS:
-                raise RuntimeError(f"internal error: f2bp_batch_run returned {st}")
+                raise RuntimeError(f"internal error: {name} returned {st}")
             if not ev:
                 break
             todo = self._drain(todo)

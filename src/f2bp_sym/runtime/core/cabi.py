@@ -150,6 +150,8 @@ def _signatures() -> dict[str, tuple[type | None, list[type]]]:
         "f2bp_batch_current": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP]),
         "f2bp_batch_run": (_I, [_I, _L, _L, _VP, _VP, _L, _VP, _VP, _L, _L, _VP, _L, _VP, _VP,
                                 _L, _VP, _VP, _VP, _VP, opt_p, _VP, _VP, _VP, _VP]),
+        "f2bp_batch_run_vec": (_I, [_L, _L, _VP, _VP, _L, _VP, _VP, _VP, _L, _L, _VP, _L, _VP,
+                                    _VP, _L, _VP, _VP, _VP, _VP, opt_p, _VP, _VP, _VP, _VP]),
     }
 
 

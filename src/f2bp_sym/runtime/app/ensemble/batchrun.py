@@ -168,9 +168,12 @@ class _Batch:
             atol_arg = np.stack([np.broadcast_to(np.asarray(a, dtype=float), (self.dim,))
                                  for a in atol])
         events = [list(r.events) for r in runs] if runs[0].events else None
+        # dop853 without attitude: the samples stepped in lockstep through the vectorised rhs
+        vec_fn = getattr(be, "rhs_vecp_ptr", None) if method == "dop853" and not attitude \
+            else None
         self.bs = BatchStepper(be.lib, fn, P, Y0, t0, method=method, rtol=rtol, atol=atol_arg,
                                setting="auto" if method == "dop853" else "romberg",
-                               events=events)
+                               events=events, vec_fn=vec_fn)
 
     def t(self, run: _Run) -> float:
         return float(self.bs.current([run.k])[0][run.k])

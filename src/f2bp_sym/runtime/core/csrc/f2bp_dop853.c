@@ -270,10 +270,10 @@ static int dop_output(const double *y, const double *rc, long n, double t, doubl
 
 
 /* the 7th-order dense output of the accepted step [t, t + h] from y to ynew (stages k, with
- * k_12 = f(ynew)): rc (8 n), three extra stages (k_13..k_15, y1 scratch) */
-static void dop_build_dense(long n, f2bp_rhs_fn f, const double *p, double h, const double *y,
-                            const double *ynew, double *k, double *rc, double *y1,
-                            f2bp_stats *stats)
+ * k_12 = f(ynew)) into rc (8 n), in three parts: dop_dense_begin (from the stages 0..12), the
+ * three extra stages k_13..k_15 (arguments dop_stage_arg), dop_dense_end */
+static void dop_dense_begin(long n, double h, const double *y, const double *ynew,
+                            const double *k, double *rc)
 {
     const double *kn = k + 12 * n;
     long j;
@@ -292,11 +292,12 @@ static void dop_build_dense(long n, f2bp_rhs_fn f, const double *p, double h, co
             rc[(4 + r) * n + j] = acc;
         }
     }
-    for (s = 13; s < 16; ++s) {
-        dop_stage_arg(n, y, h, k, s, y1);
-        f(y1, p, k + s * n);
-    }
-    stats->nfev += 3;
+}
+
+static void dop_dense_end(long n, double h, const double *k, double *rc)
+{
+    long j;
+    int r, s;
     for (j = 0; j < n; ++j) {
         for (r = 0; r < 4; ++r) {
             double acc = rc[(4 + r) * n + j];
@@ -306,6 +307,21 @@ static void dop_build_dense(long n, f2bp_rhs_fn f, const double *p, double h, co
             rc[(4 + r) * n + j] = h * acc;
         }
     }
+}
+
+/* the whole dense output with the scalar f (y1 scratch) */
+static void dop_build_dense(long n, f2bp_rhs_fn f, const double *p, double h, const double *y,
+                            const double *ynew, double *k, double *rc, double *y1,
+                            f2bp_stats *stats)
+{
+    int s;
+    dop_dense_begin(n, h, y, ynew, k, rc);
+    for (s = 13; s < 16; ++s) {
+        dop_stage_arg(n, y, h, k, s, y1);
+        f(y1, p, k + s * n);
+    }
+    stats->nfev += 3;
+    dop_dense_end(n, h, k, rc);
 }
 
 /* events: the step being accepted and its dense output */
@@ -331,244 +347,353 @@ static void dop_ev_interp(void *vctx, double t, double *y, f2bp_stats *stats)
     dop_dense(c->rc, c->n, c->t_old, c->tolo, c->h, t, y);
 }
 
+/* ------------------------------------------------------------------------------------------ */
+/* One state's run as a sequence of phases (f2bp_dop_lane, f2bp_internal.h): f2bp_dop853_run    */
+/* below drives one lane with the scalar f; f2bp_dop853_lockstep.c drives many in lockstep     */
+/* with the vectorised rhs.  The arithmetic of a lane is the same in both.                     */
+/* ------------------------------------------------------------------------------------------ */
+
+/* the lane's variables back into its work buffer; the lane is closed with `status` */
+static int dop_lane_close(f2bp_dop_lane *L, int status)
+{
+    dop_state *st = (dop_state *)(void *)L->work;
+    st->t = L->t;
+    st->h = L->h;
+    st->t_old = L->t_old;
+    st->h_old = L->h_old;
+    st->reject = L->reject;
+    st->dense = L->dense;
+    st->nonfin = L->nonfin;
+    st->tlo = L->tlo;
+    st->tolo = L->tolo;
+    L->stats->t = L->t;
+    L->stats->status = status;
+    L->status = status;
+    L->open = 0;
+    return 0;
+}
+
+int f2bp_dop_lane_open(f2bp_dop_lane *L, double *work, f2bp_rhs_fn f, const double *p, long n,
+                       const double *t_eval, long nout, double *yout, const f2bp_options *opt,
+                       f2bp_stats *stats)
+{
+    dop_state *st = (dop_state *)(void *)work;
+    int status;
+    L->work = work;
+    L->f = f;
+    L->p = p;
+    L->n = n;
+    L->t_eval = t_eval;
+    L->nout = nout;
+    L->i = 0;
+    L->yout = yout;
+    L->opt = *opt;
+    L->stats = stats;
+    L->y = work + DOP_HDR;
+    L->ynew = L->y + n;
+    L->y1 = L->ynew + n;
+    L->rc = L->y1 + n;
+    L->k = L->rc + 8 * n;
+    L->ylo = L->k + 16 * n;
+    L->ynewlo = L->ylo + n;
+    L->t = st->t;
+    L->h = st->h;
+    L->t_old = st->t_old;
+    L->h_old = st->h_old;
+    L->tlo = st->tlo;
+    L->tolo = st->tolo;
+    L->reject = st->reject;
+    L->dense = st->dense;
+    L->nonfin = st->nonfin;
+    L->hmax = opt->hmax > 0.0 ? opt->hmax : HUGE_VAL;
+    L->nmask = f2bp_mask_count(opt->error_mask, n);
+    L->comp = st->prec == F2BP_DOP853_COMPENSATED ||
+              (st->prec == F2BP_DOP853_AUTO && opt->rtol < F2BP_DOP853_COMPENSATED_RTOL);
+    L->last = 0;
+    L->want_dense = 0;
+    L->t_new = L->t_newlo = L->hnew = 0.0;
+    L->status = F2BP_STATUS_SUCCESS;
+    L->open = 1;
+    if (!f2bp_adaptive_args_ok(n, nout, t_eval, L->dense ? L->t_old : L->t, opt->t_end, opt)) {
+        return dop_lane_close(L, F2BP_STATUS_BAD_INPUT);
+    }
+    if (!st->started) {
+        status = f2bp_adaptive_start(f, p, n, L->y, L->k, opt, L->hmax, L->y1, L->k + n, stats,
+                                     &L->h);
+        if (status != F2BP_STATUS_SUCCESS) {
+            return dop_lane_close(L, status);
+        }
+        st->started = 1;
+        L->reject = 0;
+        L->dense = 0;
+        L->nonfin = 0;
+    }
+    return 1;
+}
+
+int f2bp_dop_lane_next(f2bp_dop_lane *L)
+{
+    const long n = L->n;
+    f2bp_stats *stats = L->stats;
+    /* the outputs reached (te <= t), from y itself or the dense output of the last step */
+    while (L->i < L->nout && !(L->t_eval[L->i] > L->t)) {
+        if (!dop_output(L->y, L->rc, n, L->t, L->tlo, L->t_old, L->tolo, L->h_old, L->dense,
+                        L->t_eval[L->i], L->yout + L->i * n)) {
+            return dop_lane_close(L, F2BP_STATUS_BAD_INPUT); /* cannot happen (sorted t_eval) */
+        }
+        stats->nout += 1;
+        L->i += 1;
+    }
+    if (L->i >= L->nout) {
+        return dop_lane_close(L, F2BP_STATUS_SUCCESS);
+    }
+    if (L->opt.max_steps > 0 && stats->nsteps >= L->opt.max_steps) {
+        return dop_lane_close(L, F2BP_STATUS_MAX_STEPS);
+    }
+    if (f2bp_events_full(&L->opt, stats)) {
+        return dop_lane_close(L, F2BP_STATUS_EVENT); /* the caller drains the hit buffer */
+    }
+    if (0.1 * fabs(L->h) <= fabs(L->t) * DBL_EPSILON || !(L->h > 0.0)) {
+        return dop_lane_close(L, L->nonfin ? F2BP_STATUS_NONFINITE
+                                           : F2BP_STATUS_STEP_TOO_SMALL);
+    }
+    L->last = 0;
+    if (L->t + 1.01 * L->h >= L->opt.t_end) {
+        L->h = (L->opt.t_end - L->t) - L->tlo;
+        L->last = 1;
+    }
+    stats->nsteps += 1;
+    return 1;
+}
+
+void f2bp_dop_lane_stage(const f2bp_dop_lane *L, int s, double *dst)
+{
+    if (L->comp && s < 12) {
+        dop_stage_arg_comp(L->n, L->y, L->ylo, L->h, L->k, s, dst);
+    } else {
+        dop_stage_arg(L->n, L->y, L->h, L->k, s, dst);
+    }
+}
+
+int f2bp_dop_lane_estimate(f2bp_dop_lane *L)
+{
+    const long n = L->n;
+    const double *k = L->k, *y = L->y, *ylo = L->ylo;
+    double *ynew = L->ynew, *ynewlo = L->ynewlo;
+    const double h = L->h, rtol = L->opt.rtol, atol = L->opt.atol;
+    const double *atol_vec = L->opt.atol_vec;
+    const unsigned char *mask = L->opt.error_mask;
+    const double facc1 = 1.0 / DOP_FAC1, facc2 = 1.0 / DOP_FAC2, expo1 = 1.0 / 8.0;
+    const int comp = L->comp;
+    f2bp_stats *stats = L->stats;
+    double err = 0.0, err2 = 0.0, deno, fac11, fac;
+    long j;
+    int s;
+    stats->nfev += 11; /* the stages 1..11 */
+    /* 8th-order solution and the two error estimates */
+    for (j = 0; j < n; ++j) {
+        double kb = 0.0, e5 = 0.0, e3, sk;
+        if (comp) {
+            const double k0 = k[j];
+            double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
+            for (s = 5; s < 12; ++s) { /* b_1 .. b_4 = 0 */
+                const double d = k[s * n + j] - k0;
+                acc += DOP_B[s] * d;
+                lo += DOP_B_LO[s] * d;
+            }
+            acc += lo;
+            for (s = 0; s < 12; ++s) {
+                e5 += DOP_ER[s] * k[s * n + j];
+            }
+            kb = k0 + acc;
+            /* y + ylo + h k0 + h acc */
+            pr = h * k0;
+            pe = fma(h, k0, -pr);
+            u = f2bp_two_sum(pr, h * acc, &ue);
+            v = f2bp_two_sum(y[j], u, &ve);
+            ynew[j] = f2bp_two_sum(v, ve + (ue + pe + ylo[j]), &ynewlo[j]);
+        } else {
+            for (s = 0; s < 12; ++s) {
+                kb += DOP_B[s] * k[s * n + j];
+                e5 += DOP_ER[s] * k[s * n + j];
+            }
+            ynew[j] = y[j] + h * kb;
+        }
+        sk = (atol_vec ? atol_vec[j] : atol) + rtol * fmax(fabs(y[j]), fabs(ynew[j]));
+        if (mask != NULL && !mask[j]) {
+            continue; /* not in the error norm */
+        }
+        e3 = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
+        err2 += (e3 / sk) * (e3 / sk);
+        err += (e5 / sk) * (e5 / sk);
+    }
+    deno = err + 0.01 * err2;
+    if (deno <= 0.0) {
+        deno = 1.0;
+    }
+    err = fabs(h) * err * sqrt(1.0 / ((double)L->nmask * deno));
+    if (!isfinite(err)) {
+        /* NaN/Inf inside the step: reject and retry with a much smaller step */
+        L->nonfin = 1;
+        L->reject = 1;
+        stats->nreject += 1;
+        L->h = h * 0.1;
+        return 0;
+    }
+    fac11 = pow(err, expo1);
+    fac = fmax(facc2, fmin(facc1, fac11 / DOP_SAFE));
+    if (err <= 1.0) {
+        /* accepted: the caller evaluates f(ynew) into k_12, then f2bp_dop_lane_accepted */
+        L->hnew = h / fac;
+        L->t_newlo = 0.0;
+        if (L->last) {
+            L->t_new = L->opt.t_end;
+        } else if (comp) {
+            double e;
+            L->t_new = f2bp_two_sum(L->t, h, &e);
+            L->t_new = f2bp_two_sum(L->t_new, e + L->tlo, &L->t_newlo);
+        } else {
+            L->t_new = L->t + h;
+        }
+        stats->naccept += 1;
+        return 1;
+    }
+    /* rejected */
+    L->reject = 1;
+    stats->nreject += 1;
+    L->h = h / fmin(facc1, fac11 / DOP_SAFE);
+    return 0;
+}
+
+int f2bp_dop_lane_accepted(f2bp_dop_lane *L)
+{
+    const long n = L->n;
+    L->stats->nfev += 1; /* k_12 = f(ynew) */
+    if (!f2bp_all_finite(L->ynew, n) || !f2bp_all_finite(L->k + 12 * n, n)) {
+        return dop_lane_close(L, F2BP_STATUS_NONFINITE); /* y, t stay at the last finite state */
+    }
+    /* dense output only when an output time falls inside this step */
+    L->want_dense = L->t_eval[L->i] <= L->t_new;
+    if (!L->want_dense) {
+        return 2;
+    }
+    dop_dense_begin(n, L->h, L->y, L->ynew, L->k, L->rc);
+    return 1;
+}
+
+void f2bp_dop_lane_dense_end(f2bp_dop_lane *L)
+{
+    L->stats->nfev += 3; /* the stages 13..15 */
+    dop_dense_end(L->n, L->h, L->k, L->rc);
+}
+
+int f2bp_dop_lane_finish(f2bp_dop_lane *L)
+{
+    const long n = L->n;
+    const f2bp_options *opt = &L->opt;
+    dop_state *st = (dop_state *)(void *)L->work;
+    f2bp_stats *stats = L->stats;
+    const double h = L->h;
+    double hnew = L->hnew;
+    long ev_hit = -1;
+    if (opt->nevents > 0) {
+        dop_ev_ctx ec;
+        ec.n = n;
+        ec.f = L->f;
+        ec.p = L->p;
+        ec.h = h;
+        ec.t_old = L->t;
+        ec.tolo = L->tlo;
+        ec.y = L->y;
+        ec.ynew = L->ynew;
+        ec.k = L->k;
+        ec.rc = L->rc;
+        ec.y1 = L->y1;
+        ev_hit = f2bp_events_step(opt, n, L->t, L->y, L->t_new, L->ynew, &st->mem,
+                                  L->want_dense ? NULL : dop_ev_prepare, dop_ev_interp, &ec,
+                                  stats);
+        st->mem.index = -1;
+    }
+    L->t_old = L->t;
+    L->tolo = L->tlo;
+    L->h_old = h;
+    L->t = L->t_new;
+    L->tlo = L->t_newlo;
+    memcpy(L->y, L->ynew, (size_t)n * sizeof(double));
+    if (L->comp) {
+        memcpy(L->ylo, L->ynewlo, (size_t)n * sizeof(double));
+    }
+    memcpy(L->k, L->k + 12 * n, (size_t)n * sizeof(double));
+    L->dense = L->want_dense;
+    if (fabs(hnew) > L->hmax) {
+        hnew = L->hmax;
+    }
+    if (L->reject) {
+        hnew = fmin(fabs(hnew), fabs(h));
+    }
+    L->reject = 0;
+    L->nonfin = 0;
+    L->h = hnew;
+    if (ev_hit >= 0) {
+        /* terminal event: the outputs up to it, then the state at the event */
+        const f2bp_event_hit *hh = opt->hits + ev_hit;
+        for (; L->i < L->nout && L->t_eval[L->i] <= hh->t; ++L->i) {
+            dop_output(L->y, L->rc, n, L->t, L->tlo, L->t_old, L->tolo, L->h_old, 1,
+                       L->t_eval[L->i], L->yout + L->i * n);
+            stats->nout += 1;
+        }
+        L->t = hh->t;
+        L->tlo = 0.0;
+        memcpy(L->y, opt->hit_y + ev_hit * n, (size_t)n * sizeof(double));
+        memset(L->ylo, 0, (size_t)n * sizeof(double));
+        L->t_old = L->t;
+        L->tolo = 0.0;
+        L->dense = 0;
+        st->mem.index = hh->index;
+        st->mem.t = L->t;
+        st->mem.side = hh->direction;
+        L->f(L->y, L->p, L->k); /* first-same-as-last: f at the new state */
+        stats->nfev += 1;
+        return dop_lane_close(L, f2bp_all_finite(L->y, n) && f2bp_all_finite(L->k, n)
+                                     ? F2BP_STATUS_EVENT
+                                     : F2BP_STATUS_NONFINITE);
+    }
+    return 1;
+}
+
 int f2bp_dop853_run(double *work, f2bp_rhs_fn f, const double *p, long n,
                     const double *t_eval, long nout, double *yout,
                     const f2bp_options *opt, f2bp_stats *stats)
 {
-    dop_state *st = (dop_state *)(void *)work;
-    double *y = work + DOP_HDR, *ynew = y + n, *y1 = ynew + n, *rc = y1 + n, *k = rc + 8 * n;
-    double *ylo = k + 16 * n, *ynewlo = ylo + n;
-    double t = st->t, h = st->h, t_old = st->t_old, h_old = st->h_old;
-    double tlo = st->tlo, tolo = st->tolo;
-    int reject = st->reject, dense = st->dense;
-    int nonfin = st->nonfin;
-    const double hmax = opt->hmax > 0.0 ? opt->hmax : HUGE_VAL, t_end = opt->t_end;
-    const double rtol = opt->rtol, atol = opt->atol, *atol_vec = opt->atol_vec;
-    const unsigned char *mask = opt->error_mask;
-    const long nmask = f2bp_mask_count(mask, n);
-    const double facc1 = 1.0 / DOP_FAC1, facc2 = 1.0 / DOP_FAC2, expo1 = 1.0 / 8.0;
-    const int prec = st->prec;
-    const int comp = prec == F2BP_DOP853_COMPENSATED ||
-                     (prec == F2BP_DOP853_AUTO && rtol < F2BP_DOP853_COMPENSATED_RTOL);
-    int status = F2BP_STATUS_SUCCESS;
-    long i, j;
-    int s;
-
-    if (!f2bp_adaptive_args_ok(n, nout, t_eval, dense ? t_old : t, t_end, opt)) {
-        status = F2BP_STATUS_BAD_INPUT;
-        goto done;
+    f2bp_dop_lane L;
+    int s, a;
+    if (!f2bp_dop_lane_open(&L, work, f, p, n, t_eval, nout, yout, opt, stats)) {
+        return L.status;
     }
-    if (!st->started) {
-        status = f2bp_adaptive_start(f, p, n, y, k, opt, hmax, y1, k + n, stats, &h);
-        if (status != F2BP_STATUS_SUCCESS) {
-            goto done;
+    while (f2bp_dop_lane_next(&L)) {
+        /* the twelve stages (k_0 = f(y) is known) */
+        for (s = 1; s < 12; ++s) {
+            f2bp_dop_lane_stage(&L, s, L.y1);
+            f(L.y1, p, L.k + s * n);
         }
-        st->started = 1;
-        reject = 0;
-        dense = 0;
-        nonfin = 0;
+        if (!f2bp_dop_lane_estimate(&L)) {
+            continue; /* rejected */
+        }
+        f(L.ynew, p, L.k + 12 * n);
+        a = f2bp_dop_lane_accepted(&L);
+        if (a == 0) {
+            break; /* closed */
+        }
+        if (a == 1) { /* the three extra stages of the dense output */
+            for (s = 13; s < 16; ++s) {
+                f2bp_dop_lane_stage(&L, s, L.y1);
+                f(L.y1, p, L.k + s * n);
+            }
+            f2bp_dop_lane_dense_end(&L);
+        }
+        if (!f2bp_dop_lane_finish(&L)) {
+            break; /* closed (terminal event) */
+        }
     }
-
-    for (i = 0; i < nout; ++i) {
-        const double te = t_eval[i];
-        while (te > t) {
-            double err = 0.0, err2 = 0.0, deno, fac11, fac, hnew, t_new, t_newlo = 0.0;
-            int last = 0;
-            if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
-                status = F2BP_STATUS_MAX_STEPS;
-                goto done;
-            }
-            if (f2bp_events_full(opt, stats)) {
-                status = F2BP_STATUS_EVENT; /* the caller drains the hit buffer */
-                goto done;
-            }
-            if (0.1 * fabs(h) <= fabs(t) * DBL_EPSILON || !(h > 0.0)) {
-                status = nonfin ? F2BP_STATUS_NONFINITE : F2BP_STATUS_STEP_TOO_SMALL;
-                goto done;
-            }
-            if (t + 1.01 * h >= t_end) {
-                h = (t_end - t) - tlo;
-                last = 1;
-            }
-            stats->nsteps += 1;
-            /* the twelve stages (k_0 = f(y) is known) */
-            for (s = 1; s < 12; ++s) {
-                if (comp) {
-                    dop_stage_arg_comp(n, y, ylo, h, k, s, y1);
-                } else {
-                    dop_stage_arg(n, y, h, k, s, y1);
-                }
-                f(y1, p, k + s * n);
-            }
-            stats->nfev += 11;
-            /* 8th-order solution and the two error estimates */
-            for (j = 0; j < n; ++j) {
-                double kb = 0.0, e5 = 0.0, e3, sk;
-                if (comp) {
-                    const double k0 = k[j];
-                    double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
-                    for (s = 5; s < 12; ++s) { /* b_1 .. b_4 = 0 */
-                        const double d = k[s * n + j] - k0;
-                        acc += DOP_B[s] * d;
-                        lo += DOP_B_LO[s] * d;
-                    }
-                    acc += lo;
-                    for (s = 0; s < 12; ++s) {
-                        e5 += DOP_ER[s] * k[s * n + j];
-                    }
-                    kb = k0 + acc;
-                    /* y + ylo + h k0 + h acc */
-                    pr = h * k0;
-                    pe = fma(h, k0, -pr);
-                    u = f2bp_two_sum(pr, h * acc, &ue);
-                    v = f2bp_two_sum(y[j], u, &ve);
-                    ynew[j] = f2bp_two_sum(v, ve + (ue + pe + ylo[j]), &ynewlo[j]);
-                } else {
-                    for (s = 0; s < 12; ++s) {
-                        kb += DOP_B[s] * k[s * n + j];
-                        e5 += DOP_ER[s] * k[s * n + j];
-                    }
-                    ynew[j] = y[j] + h * kb;
-                }
-                sk = (atol_vec ? atol_vec[j] : atol) + rtol * fmax(fabs(y[j]), fabs(ynew[j]));
-                if (mask != NULL && !mask[j]) {
-                    continue; /* not in the error norm */
-                }
-                e3 = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
-                err2 += (e3 / sk) * (e3 / sk);
-                err += (e5 / sk) * (e5 / sk);
-            }
-            deno = err + 0.01 * err2;
-            if (deno <= 0.0) {
-                deno = 1.0;
-            }
-            err = fabs(h) * err * sqrt(1.0 / ((double)nmask * deno));
-            if (!isfinite(err)) {
-                /* NaN/Inf inside the step: reject and retry with a much smaller step */
-                nonfin = 1;
-                reject = 1;
-                stats->nreject += 1;
-                h *= 0.1;
-                continue;
-            }
-            fac11 = pow(err, expo1);
-            fac = fmax(facc2, fmin(facc1, fac11 / DOP_SAFE));
-            hnew = h / fac;
-            if (err <= 1.0) {
-                /* accepted */
-                int want_dense;
-                long ev_hit = -1;
-                double *kn = k + 12 * n;
-                if (last) {
-                    t_new = t_end;
-                } else if (comp) {
-                    double e;
-                    t_new = f2bp_two_sum(t, h, &e);
-                    t_new = f2bp_two_sum(t_new, e + tlo, &t_newlo);
-                } else {
-                    t_new = t + h;
-                }
-                stats->naccept += 1;
-                f(ynew, p, kn);
-                stats->nfev += 1;
-                if (!f2bp_all_finite(ynew, n) || !f2bp_all_finite(kn, n)) {
-                    status = F2BP_STATUS_NONFINITE; /* y, t stay at the last finite state */
-                    goto done;
-                }
-                /* dense output only when an output time falls inside this step */
-                want_dense = te <= t_new;
-                if (want_dense) {
-                    dop_build_dense(n, f, p, h, y, ynew, k, rc, y1, stats);
-                }
-                if (opt->nevents > 0) {
-                    dop_ev_ctx ec;
-                    ec.n = n;
-                    ec.f = f;
-                    ec.p = p;
-                    ec.h = h;
-                    ec.t_old = t;
-                    ec.tolo = tlo;
-                    ec.y = y;
-                    ec.ynew = ynew;
-                    ec.k = k;
-                    ec.rc = rc;
-                    ec.y1 = y1;
-                    ev_hit = f2bp_events_step(opt, n, t, y, t_new, ynew, &st->mem,
-                                              want_dense ? NULL : dop_ev_prepare, dop_ev_interp,
-                                              &ec, stats);
-                    st->mem.index = -1;
-                }
-                t_old = t;
-                tolo = tlo;
-                h_old = h;
-                t = t_new;
-                tlo = t_newlo;
-                memcpy(y, ynew, (size_t)n * sizeof(double));
-                if (comp) {
-                    memcpy(ylo, ynewlo, (size_t)n * sizeof(double));
-                }
-                memcpy(k, kn, (size_t)n * sizeof(double));
-                dense = want_dense;
-                if (fabs(hnew) > hmax) {
-                    hnew = hmax;
-                }
-                if (reject) {
-                    hnew = fmin(fabs(hnew), fabs(h));
-                }
-                reject = 0;
-                nonfin = 0;
-                h = hnew;
-                if (ev_hit >= 0) {
-                    /* terminal event: the outputs up to it, then the state at the event */
-                    const f2bp_event_hit *hh = opt->hits + ev_hit;
-                    for (; i < nout && t_eval[i] <= hh->t; ++i) {
-                        dop_output(y, rc, n, t, tlo, t_old, tolo, h_old, 1, t_eval[i],
-                                   yout + i * n);
-                        stats->nout += 1;
-                    }
-                    t = hh->t;
-                    tlo = 0.0;
-                    memcpy(y, opt->hit_y + ev_hit * n, (size_t)n * sizeof(double));
-                    memset(ylo, 0, (size_t)n * sizeof(double));
-                    t_old = t;
-                    tolo = 0.0;
-                    dense = 0;
-                    st->mem.index = hh->index;
-                    st->mem.t = t;
-                    st->mem.side = hh->direction;
-                    f(y, p, k); /* first-same-as-last: f at the new state */
-                    stats->nfev += 1;
-                    status = f2bp_all_finite(y, n) && f2bp_all_finite(k, n)
-                                 ? F2BP_STATUS_EVENT
-                                 : F2BP_STATUS_NONFINITE;
-                    goto done;
-                }
-            } else {
-                /* rejected */
-                hnew = h / fmin(facc1, fac11 / DOP_SAFE);
-                reject = 1;
-                stats->nreject += 1;
-                h = hnew;
-            }
-        }
-        if (!dop_output(y, rc, n, t, tlo, t_old, tolo, h_old, dense, te, yout + i * n)) {
-            status = F2BP_STATUS_BAD_INPUT; /* cannot happen for sorted t_eval */
-            goto done;
-        }
-        stats->nout += 1;
-    }
-
-done:
-    st->t = t;
-    st->h = h;
-    st->t_old = t_old;
-    st->h_old = h_old;
-    st->reject = reject;
-    st->dense = dense;
-    st->nonfin = nonfin;
-    st->tlo = tlo;
-    st->tolo = tolo;
-    stats->t = t;
-    stats->status = status;
-    return status;
+    return L.status;
 }

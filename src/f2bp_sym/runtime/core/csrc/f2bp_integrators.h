@@ -240,7 +240,19 @@ void f2bp_splitting_current(const double *work, double *t, double *y30);
  * A failing state never stops the others.  Each state takes exactly the steps of the same
  * call sequence on a single stepper: the results are bitwise those of f2bp_*_run.  The
  * functions return F2BP_STATUS_BAD_INPUT for an unknown method, n < 1, a negative stride or
- * a work size too small, else F2BP_STATUS_SUCCESS. */
+ * a work size too small, else F2BP_STATUS_SUCCESS.
+ *
+ * f2bp_batch_run_vec is f2bp_batch_run for dop853 with the states advanced in lockstep
+ * (f2bp_dop853_lockstep.c): each state keeps its own step size, error control, outputs,
+ * events, t_end and step limit, but the stage evaluations of all the states stepping are done
+ * together by fv, the vectorised rhs with one parameter row per state (f2bp_oN_rhs_vecp:
+ * state k reads P + k p_stride), whose values are those of f (the same rhs, scalar) bit for
+ * bit; f itself serves the start-up and the events.  The results are bitwise those of
+ * f2bp_batch_run.  The states idx[] must be distinct.  With fv NULL, or when the buffers
+ * cannot be allocated, it is f2bp_batch_run (one state after the other). */
+typedef void (*f2bp_rhs_vecp_fn)(long n, const double *z, const double *P, long p_stride,
+                                 double *out);
+
 #define F2BP_BATCH_DOP853 0
 #define F2BP_BATCH_GBS 1
 #define F2BP_BATCH_RK4 2
@@ -255,6 +267,14 @@ int f2bp_batch_run(int method, long n, long nidx, const long *idx, double *works
                    long y_rows, long *done, const double *t_end, const double *hmax,
                    const long *step_limit, const f2bp_options *opt, const f2bp_event *events,
                    f2bp_event_hit *hits, double *hit_y, f2bp_stats *stats);
+
+int f2bp_batch_run_vec(long n, long nidx, const long *idx, double *works, long wsize,
+                       f2bp_rhs_fn f, f2bp_rhs_vecp_fn fv, const double *P, long p_stride,
+                       long atol_stride, const double *t_eval, long t_stride, const long *nout,
+                       double *yout, long y_rows, long *done, const double *t_end,
+                       const double *hmax, const long *step_limit, const f2bp_options *opt,
+                       const f2bp_event *events, f2bp_event_hit *hits, double *hit_y,
+                       f2bp_stats *stats);
 
 /* Symmetric 3x3 eigen-decomposition (cyclic Jacobi): A = Q diag(d) Q^T, det Q = +1.
  * A diagonal matrix gives Q = identity exactly. */

@@ -221,6 +221,54 @@ long f2bp_events_step(const f2bp_options *opt, long dim, double ta, const double
                       const double *yb, const f2bp_ev_memory *mem, f2bp_prepare_fn prepare,
                       f2bp_interp_fn interp, void *ctx, f2bp_stats *stats);
 
+/* ---- one dop853 run in phases (f2bp_dop853.c): the scalar f2bp_dop853_run and the lockstep
+ * driver (f2bp_dop853_lockstep.c) both advance a state through these, so a state gives the
+ * same bytes whichever drives it (the lockstep driver evaluates the stages of many lanes
+ * through the vectorised rhs, whose values are those of the scalar rhs bit for bit).
+ *
+ *   f2bp_dop_lane_open      arguments checked, start-up (f(y), first step) with the scalar f
+ *   f2bp_dop_lane_next      writes the outputs reached; 1: take a step of size h
+ *   stages s = 1..11        f2bp_dop_lane_stage(L, s, arg) then k_s = f(arg) into L->k + s n
+ *   f2bp_dop_lane_estimate  error control; 1: accepted, evaluate k_12 = f(L->ynew) into
+ *                           L->k + 12 n; 0: rejected (back to next)
+ *   f2bp_dop_lane_accepted  2: no dense output needed; 1: evaluate the stages s = 13..15 as
+ *                           above, then f2bp_dop_lane_dense_end
+ *   f2bp_dop_lane_finish    events (scalar f), the step taken; 1: back to next
+ * A phase returning 0 has closed the lane: L->status is the run's status (written to the
+ * work buffer and the stats as by f2bp_dop853_run); L->open is then 0. */
+typedef struct f2bp_dop_lane {
+    double *work;
+    f2bp_rhs_fn f; /* the scalar rhs: start-up, events */
+    const double *p;
+    long n, nout, i; /* i: next output */
+    const double *t_eval;
+    double *yout;
+    f2bp_options opt;
+    f2bp_stats *stats;
+    double *y, *ynew, *y1, *rc, *k, *ylo, *ynewlo;
+    double t, tlo, h, t_old, tolo, h_old, hmax, hnew, t_new, t_newlo;
+    long nmask;
+    int reject, dense, nonfin, comp, last, want_dense, status, open;
+} f2bp_dop_lane;
+
+int f2bp_dop_lane_open(f2bp_dop_lane *L, double *work, f2bp_rhs_fn f, const double *p, long n,
+                       const double *t_eval, long nout, double *yout, const f2bp_options *opt,
+                       f2bp_stats *stats);
+int f2bp_dop_lane_next(f2bp_dop_lane *L);
+void f2bp_dop_lane_stage(const f2bp_dop_lane *L, int s, double *dst);
+int f2bp_dop_lane_estimate(f2bp_dop_lane *L);
+int f2bp_dop_lane_accepted(f2bp_dop_lane *L);
+void f2bp_dop_lane_dense_end(f2bp_dop_lane *L);
+int f2bp_dop_lane_finish(f2bp_dop_lane *L);
+
+/* f2bp_dop853_lockstep.c: the open lanes lanes[0..nl-1] (state dimension n, each with its
+ * own parameter row L->p of p_len doubles, or p_len = 0: one row shared by all) advanced in
+ * lockstep until every lane is closed, the stages evaluated by fv over all the lanes
+ * concerned at once; scratch: f2bp_dop853_lockstep_scratch(nl, n, p_len) doubles */
+long f2bp_dop853_lockstep_scratch(long nl, long n, long p_len);
+void f2bp_dop853_lockstep(long nl, f2bp_dop_lane *lanes, long n, f2bp_rhs_vecp_fn fv,
+                          long p_len, double *scratch);
+
 /* ---- fixed-step driver (RK4 and splitting, f2bp_common.c) ---- */
 
 /* The step grid of the current output interval, kept by the caller between calls so that a
