@@ -249,16 +249,18 @@ void f2bp_o2_rhs_batch(long n, const double *restrict z, const double *restrict 
 
 /*
  * f2bp_o2_rhs_vec: f2bp_o2_rhs for n states (n x NIN in, n x NOUT out, row-major, as
- * f2bp_o2_rhs_batch), vectorised across states (structure of arrays).
- * Blocks of F2BP_O2_RHS_VEC_BLOCK states are transposed into component-major arrays on the stack, the
- * program of f2bp_o2_rhs runs over the block in a loop the compiler vectorises (every lane
- * does the operations of f2bp_o2_rhs in the same order: the results are those of
+ * f2bp_o2_rhs_batch), vectorised across states (structure of arrays);
+ * f2bp_o2_rhs_vecp: the same with one parameter row per state (state k reads
+ * P + k p_stride; p_stride 0: one row for all, which is f2bp_o2_rhs_vec).
+ * Blocks of F2BP_O2_RHS_VEC_BLOCK states (and their parameters) are transposed into component-major arrays on
+ * the stack, the program of f2bp_o2_rhs runs over the block in a loop the compiler vectorises
+ * (every lane does the operations of f2bp_o2_rhs in the same order: the results are those of
  * f2bp_o2_rhs bit for bit; no contraction to fused multiply-adds, none is available to the
  * AVX2 instance), and the outputs are transposed back; a partial last block is padded with
  * copies of one of its states. sqrt vectorises only when math functions need not set errno
  * (-fno-math-errno; without it the loop stays scalar, with the same results).
- * f2bp_o2_rhs_vec calls the AVX2 instance when the CPU has AVX2 (GCC and Clang on x86),
- * else f2bp_o2_rhs_vec_baseline (the instruction set of the compiler flags);
+ * f2bp_o2_rhs_vec(p) calls the AVX2 instance when the CPU has AVX2 (GCC and Clang on x86),
+ * else f2bp_o2_rhs_vec(p)_baseline (the instruction set of the compiler flags);
  * f2bp_o2_rhs_vec_isa() says which: 2 for AVX2, 0 for the baseline.
  */
 #if defined(__GNUC__)
@@ -270,38 +272,12 @@ void f2bp_o2_rhs_batch(long n, const double *restrict z, const double *restrict 
 #define F2BP_O2_VEC_X86 1
 #endif
 
-/* one block: z is NIN x F2BP_O2_RHS_VEC_BLOCK, out is NOUT x F2BP_O2_RHS_VEC_BLOCK (component-major) */
-F2BP_O2_VEC_INLINE void f2bp_o2_rhs_vec_block(const double *restrict z, const double *restrict p,
-    double *restrict out)
+/* one block: z is NIN x F2BP_O2_RHS_VEC_BLOCK, pb the 27 parameters read (27 x F2BP_O2_RHS_VEC_BLOCK), out is NOUT x F2BP_O2_RHS_VEC_BLOCK
+ * (component-major) */
+F2BP_O2_VEC_INLINE void f2bp_o2_rhs_vec_block(const double *restrict z,
+    const double *restrict pb, double *restrict out)
 {
     int k;
-    const double G = p[0];
-    const double m1 = p[1];
-    const double m2 = p[2];
-    const double I1_00 = p[3];
-    const double I1_01 = p[4];
-    const double I1_02 = p[5];
-    const double I1_11 = p[7];
-    const double I1_12 = p[8];
-    const double I1_22 = p[11];
-    const double I2_00 = p[12];
-    const double I2_01 = p[13];
-    const double I2_02 = p[14];
-    const double I2_11 = p[16];
-    const double I2_12 = p[17];
-    const double I2_22 = p[20];
-    const double K1_00 = p[21];
-    const double K1_01 = p[22];
-    const double K1_02 = p[23];
-    const double K1_11 = p[25];
-    const double K1_12 = p[26];
-    const double K1_22 = p[29];
-    const double K2_00 = p[30];
-    const double K2_01 = p[31];
-    const double K2_02 = p[32];
-    const double K2_11 = p[34];
-    const double K2_12 = p[35];
-    const double K2_22 = p[38];
     for (k = 0; k < F2BP_O2_RHS_VEC_BLOCK; ++k) {
         const double R_00 = z[0 * F2BP_O2_RHS_VEC_BLOCK + k];
         const double R_01 = z[1 * F2BP_O2_RHS_VEC_BLOCK + k];
@@ -324,6 +300,33 @@ F2BP_O2_VEC_INLINE void f2bp_o2_rhs_vec_block(const double *restrict z, const do
         const double P_x = z[18 * F2BP_O2_RHS_VEC_BLOCK + k];
         const double P_y = z[19 * F2BP_O2_RHS_VEC_BLOCK + k];
         const double P_z = z[20 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double G = pb[0 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double m1 = pb[1 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double m2 = pb[2 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I1_00 = pb[3 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I1_01 = pb[4 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I1_02 = pb[5 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I1_11 = pb[6 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I1_12 = pb[7 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I1_22 = pb[8 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I2_00 = pb[9 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I2_01 = pb[10 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I2_02 = pb[11 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I2_11 = pb[12 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I2_12 = pb[13 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double I2_22 = pb[14 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K1_00 = pb[15 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K1_01 = pb[16 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K1_02 = pb[17 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K1_11 = pb[18 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K1_12 = pb[19 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K1_22 = pb[20 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K2_00 = pb[21 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K2_01 = pb[22 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K2_02 = pb[23 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K2_11 = pb[24 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K2_12 = pb[25 * F2BP_O2_RHS_VEC_BLOCK + k];
+        const double K2_22 = pb[26 * F2BP_O2_RHS_VEC_BLOCK + k];
         const double rsq = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z;
         const double rinv = 1.0/sqrt(rsq);
         const double rinv2 = rinv*rinv;
@@ -486,11 +489,12 @@ F2BP_O2_VEC_INLINE void f2bp_o2_rhs_vec_block(const double *restrict z, const do
     }
 }
 
-/* n states through blocks of F2BP_O2_RHS_VEC_BLOCK (transposed in and out) */
+/* n states through blocks of F2BP_O2_RHS_VEC_BLOCK (states and parameter rows transposed in, outputs out) */
 F2BP_O2_VEC_INLINE void f2bp_o2_rhs_vec_run(long n, const double *restrict z,
-    const double *restrict p, double *restrict out)
+    const double *restrict P, long p_stride, double *restrict out)
 {
     double zb[F2BP_O2_RHS_NIN * F2BP_O2_RHS_VEC_BLOCK];
+    double pb[27 * F2BP_O2_RHS_VEC_BLOCK];
     double ob[F2BP_O2_RHS_NOUT * F2BP_O2_RHS_VEC_BLOCK];
     long k0;
     for (k0 = 0; k0 < n; k0 += F2BP_O2_RHS_VEC_BLOCK) {
@@ -498,12 +502,41 @@ F2BP_O2_VEC_INLINE void f2bp_o2_rhs_vec_run(long n, const double *restrict z,
         long k;
         int i;
         for (k = 0; k < F2BP_O2_RHS_VEC_BLOCK; ++k) {
-            const double *restrict zk = z + (k0 + (k < m ? k : 0)) * F2BP_O2_RHS_NIN;
+            const long kk = k0 + (k < m ? k : 0);
+            const double *restrict zk = z + kk * F2BP_O2_RHS_NIN;
+            const double *restrict pk = P + kk * p_stride;
             for (i = 0; i < F2BP_O2_RHS_NIN; ++i) {
                 zb[i * F2BP_O2_RHS_VEC_BLOCK + k] = zk[i];
             }
+            pb[0 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[0];
+            pb[1 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[1];
+            pb[2 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[2];
+            pb[3 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[3];
+            pb[4 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[4];
+            pb[5 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[5];
+            pb[6 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[7];
+            pb[7 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[8];
+            pb[8 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[11];
+            pb[9 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[12];
+            pb[10 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[13];
+            pb[11 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[14];
+            pb[12 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[16];
+            pb[13 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[17];
+            pb[14 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[20];
+            pb[15 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[21];
+            pb[16 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[22];
+            pb[17 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[23];
+            pb[18 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[25];
+            pb[19 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[26];
+            pb[20 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[29];
+            pb[21 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[30];
+            pb[22 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[31];
+            pb[23 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[32];
+            pb[24 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[34];
+            pb[25 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[35];
+            pb[26 * F2BP_O2_RHS_VEC_BLOCK + k] = pk[38];
         }
-        f2bp_o2_rhs_vec_block(zb, p, ob);
+        f2bp_o2_rhs_vec_block(zb, pb, ob);
         for (k = 0; k < m; ++k) {
             double *restrict ok = out + (k0 + k) * F2BP_O2_RHS_NOUT;
             for (i = 0; i < F2BP_O2_RHS_NOUT; ++i) {
@@ -515,17 +548,23 @@ F2BP_O2_VEC_INLINE void f2bp_o2_rhs_vec_run(long n, const double *restrict z,
 
 #ifdef F2BP_O2_VEC_X86
 __attribute__((target("avx2")))
-static void f2bp_o2_rhs_vec_avx2(long n, const double *restrict z, const double *restrict p,
-    double *restrict out)
+static void f2bp_o2_rhs_vec_avx2(long n, const double *restrict z, const double *restrict P,
+    long p_stride, double *restrict out)
 {
-    f2bp_o2_rhs_vec_run(n, z, p, out);
+    f2bp_o2_rhs_vec_run(n, z, P, p_stride, out);
 }
 #endif
+
+void f2bp_o2_rhs_vecp_baseline(long n, const double *restrict z, const double *restrict P,
+    long p_stride, double *restrict out)
+{
+    f2bp_o2_rhs_vec_run(n, z, P, p_stride, out);
+}
 
 void f2bp_o2_rhs_vec_baseline(long n, const double *restrict z, const double *restrict p,
     double *restrict out)
 {
-    f2bp_o2_rhs_vec_run(n, z, p, out);
+    f2bp_o2_rhs_vec_run(n, z, p, 0, out);
 }
 
 int f2bp_o2_rhs_vec_isa(void)
@@ -537,16 +576,22 @@ int f2bp_o2_rhs_vec_isa(void)
 #endif
 }
 
-void f2bp_o2_rhs_vec(long n, const double *restrict z, const double *restrict p,
-    double *restrict out)
+void f2bp_o2_rhs_vecp(long n, const double *restrict z, const double *restrict P,
+    long p_stride, double *restrict out)
 {
 #ifdef F2BP_O2_VEC_X86
     if (__builtin_cpu_supports("avx2")) {
-        f2bp_o2_rhs_vec_avx2(n, z, p, out);
+        f2bp_o2_rhs_vec_avx2(n, z, P, p_stride, out);
         return;
     }
 #endif
-    f2bp_o2_rhs_vec_baseline(n, z, p, out);
+    f2bp_o2_rhs_vec_run(n, z, P, p_stride, out);
+}
+
+void f2bp_o2_rhs_vec(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o2_rhs_vecp(n, z, p, 0, out);
 }
 
 /*

@@ -68,6 +68,11 @@ void f2bp_o3_rhs_batch(long n, const double *z, const double *p, double *out);
 void f2bp_o3_rhs_vec(long n, const double *z, const double *p, double *out);
 void f2bp_o3_rhs_vec_baseline(long n, const double *z, const double *p, double *out);
 int f2bp_o3_rhs_vec_isa(void);
+/* f2bp_o3_rhs_vec with one parameter row per state: state k reads P + k p_stride (p_stride 0:
+ * one row for all); the same results bit for bit as f2bp_o3_rhs state by state */
+void f2bp_o3_rhs_vecp(long n, const double *z, const double *P, long p_stride, double *out);
+void f2bp_o3_rhs_vecp_baseline(long n, const double *z, const double *P, long p_stride,
+    double *out);
 
 /* out[i*21 + j] = d zdot_i / d z_j (21 inputs, 441 outputs) */
 void f2bp_o3_jacobian(const double *z, const double *p, double *out);

@@ -2111,16 +2111,18 @@ void f2bp_o6_rhs_batch(long n, const double *restrict z, const double *restrict 
 
 /*
  * f2bp_o6_rhs_vec: f2bp_o6_rhs for n states (n x NIN in, n x NOUT out, row-major, as
- * f2bp_o6_rhs_batch), vectorised across states (structure of arrays).
- * Blocks of F2BP_O6_RHS_VEC_BLOCK states are transposed into component-major arrays on the stack, the
- * program of f2bp_o6_rhs runs over the block in a loop the compiler vectorises (every lane
- * does the operations of f2bp_o6_rhs in the same order: the results are those of
+ * f2bp_o6_rhs_batch), vectorised across states (structure of arrays);
+ * f2bp_o6_rhs_vecp: the same with one parameter row per state (state k reads
+ * P + k p_stride; p_stride 0: one row for all, which is f2bp_o6_rhs_vec).
+ * Blocks of F2BP_O6_RHS_VEC_BLOCK states (and their parameters) are transposed into component-major arrays on
+ * the stack, the program of f2bp_o6_rhs runs over the block in a loop the compiler vectorises
+ * (every lane does the operations of f2bp_o6_rhs in the same order: the results are those of
  * f2bp_o6_rhs bit for bit; no contraction to fused multiply-adds, none is available to the
  * AVX2 instance), and the outputs are transposed back; a partial last block is padded with
  * copies of one of its states. sqrt vectorises only when math functions need not set errno
  * (-fno-math-errno; without it the loop stays scalar, with the same results).
- * f2bp_o6_rhs_vec calls the AVX2 instance when the CPU has AVX2 (GCC and Clang on x86),
- * else f2bp_o6_rhs_vec_baseline (the instruction set of the compiler flags);
+ * f2bp_o6_rhs_vec(p) calls the AVX2 instance when the CPU has AVX2 (GCC and Clang on x86),
+ * else f2bp_o6_rhs_vec(p)_baseline (the instruction set of the compiler flags);
  * f2bp_o6_rhs_vec_isa() says which: 2 for AVX2, 0 for the baseline.
  */
 #if defined(__GNUC__)
@@ -2132,186 +2134,12 @@ void f2bp_o6_rhs_batch(long n, const double *restrict z, const double *restrict 
 #define F2BP_O6_VEC_X86 1
 #endif
 
-/* one block: z is NIN x F2BP_O6_RHS_VEC_BLOCK, out is NOUT x F2BP_O6_RHS_VEC_BLOCK (component-major) */
-F2BP_O6_VEC_INLINE void f2bp_o6_rhs_vec_block(const double *restrict z, const double *restrict p,
-    double *restrict out)
+/* one block: z is NIN x F2BP_O6_RHS_VEC_BLOCK, pb the 175 parameters read (175 x F2BP_O6_RHS_VEC_BLOCK), out is NOUT x F2BP_O6_RHS_VEC_BLOCK
+ * (component-major) */
+F2BP_O6_VEC_INLINE void f2bp_o6_rhs_vec_block(const double *restrict z,
+    const double *restrict pb, double *restrict out)
 {
     int k;
-    const double G = p[0];
-    const double m1 = p[1];
-    const double m2 = p[2];
-    const double I1_00 = p[3];
-    const double I1_01 = p[4];
-    const double I1_02 = p[5];
-    const double I1_11 = p[7];
-    const double I1_12 = p[8];
-    const double I1_22 = p[11];
-    const double I2_00 = p[12];
-    const double I2_01 = p[13];
-    const double I2_02 = p[14];
-    const double I2_11 = p[16];
-    const double I2_12 = p[17];
-    const double I2_22 = p[20];
-    const double K1_00 = p[21];
-    const double K1_01 = p[22];
-    const double K1_02 = p[23];
-    const double K1_11 = p[25];
-    const double K1_12 = p[26];
-    const double K1_22 = p[29];
-    const double K2_00 = p[30];
-    const double K2_01 = p[31];
-    const double K2_02 = p[32];
-    const double K2_11 = p[34];
-    const double K2_12 = p[35];
-    const double K2_22 = p[38];
-    const double T1_300 = p[39];
-    const double T1_210 = p[40];
-    const double T1_201 = p[41];
-    const double T1_120 = p[42];
-    const double T1_111 = p[43];
-    const double T1_102 = p[44];
-    const double T1_030 = p[45];
-    const double T1_021 = p[46];
-    const double T1_012 = p[47];
-    const double T1_003 = p[48];
-    const double T1_400 = p[49];
-    const double T1_310 = p[50];
-    const double T1_301 = p[51];
-    const double T1_220 = p[52];
-    const double T1_211 = p[53];
-    const double T1_202 = p[54];
-    const double T1_130 = p[55];
-    const double T1_121 = p[56];
-    const double T1_112 = p[57];
-    const double T1_103 = p[58];
-    const double T1_040 = p[59];
-    const double T1_031 = p[60];
-    const double T1_022 = p[61];
-    const double T1_013 = p[62];
-    const double T1_004 = p[63];
-    const double T1_500 = p[64];
-    const double T1_410 = p[65];
-    const double T1_401 = p[66];
-    const double T1_320 = p[67];
-    const double T1_311 = p[68];
-    const double T1_302 = p[69];
-    const double T1_230 = p[70];
-    const double T1_221 = p[71];
-    const double T1_212 = p[72];
-    const double T1_203 = p[73];
-    const double T1_140 = p[74];
-    const double T1_131 = p[75];
-    const double T1_122 = p[76];
-    const double T1_113 = p[77];
-    const double T1_104 = p[78];
-    const double T1_050 = p[79];
-    const double T1_041 = p[80];
-    const double T1_032 = p[81];
-    const double T1_023 = p[82];
-    const double T1_014 = p[83];
-    const double T1_005 = p[84];
-    const double T1_600 = p[85];
-    const double T1_510 = p[86];
-    const double T1_501 = p[87];
-    const double T1_420 = p[88];
-    const double T1_411 = p[89];
-    const double T1_402 = p[90];
-    const double T1_330 = p[91];
-    const double T1_321 = p[92];
-    const double T1_312 = p[93];
-    const double T1_303 = p[94];
-    const double T1_240 = p[95];
-    const double T1_231 = p[96];
-    const double T1_222 = p[97];
-    const double T1_213 = p[98];
-    const double T1_204 = p[99];
-    const double T1_150 = p[100];
-    const double T1_141 = p[101];
-    const double T1_132 = p[102];
-    const double T1_123 = p[103];
-    const double T1_114 = p[104];
-    const double T1_105 = p[105];
-    const double T1_060 = p[106];
-    const double T1_051 = p[107];
-    const double T1_042 = p[108];
-    const double T1_033 = p[109];
-    const double T1_024 = p[110];
-    const double T1_015 = p[111];
-    const double T1_006 = p[112];
-    const double T2_300 = p[113];
-    const double T2_210 = p[114];
-    const double T2_201 = p[115];
-    const double T2_120 = p[116];
-    const double T2_111 = p[117];
-    const double T2_102 = p[118];
-    const double T2_030 = p[119];
-    const double T2_021 = p[120];
-    const double T2_012 = p[121];
-    const double T2_003 = p[122];
-    const double T2_400 = p[123];
-    const double T2_310 = p[124];
-    const double T2_301 = p[125];
-    const double T2_220 = p[126];
-    const double T2_211 = p[127];
-    const double T2_202 = p[128];
-    const double T2_130 = p[129];
-    const double T2_121 = p[130];
-    const double T2_112 = p[131];
-    const double T2_103 = p[132];
-    const double T2_040 = p[133];
-    const double T2_031 = p[134];
-    const double T2_022 = p[135];
-    const double T2_013 = p[136];
-    const double T2_004 = p[137];
-    const double T2_500 = p[138];
-    const double T2_410 = p[139];
-    const double T2_401 = p[140];
-    const double T2_320 = p[141];
-    const double T2_311 = p[142];
-    const double T2_302 = p[143];
-    const double T2_230 = p[144];
-    const double T2_221 = p[145];
-    const double T2_212 = p[146];
-    const double T2_203 = p[147];
-    const double T2_140 = p[148];
-    const double T2_131 = p[149];
-    const double T2_122 = p[150];
-    const double T2_113 = p[151];
-    const double T2_104 = p[152];
-    const double T2_050 = p[153];
-    const double T2_041 = p[154];
-    const double T2_032 = p[155];
-    const double T2_023 = p[156];
-    const double T2_014 = p[157];
-    const double T2_005 = p[158];
-    const double T2_600 = p[159];
-    const double T2_510 = p[160];
-    const double T2_501 = p[161];
-    const double T2_420 = p[162];
-    const double T2_411 = p[163];
-    const double T2_402 = p[164];
-    const double T2_330 = p[165];
-    const double T2_321 = p[166];
-    const double T2_312 = p[167];
-    const double T2_303 = p[168];
-    const double T2_240 = p[169];
-    const double T2_231 = p[170];
-    const double T2_222 = p[171];
-    const double T2_213 = p[172];
-    const double T2_204 = p[173];
-    const double T2_150 = p[174];
-    const double T2_141 = p[175];
-    const double T2_132 = p[176];
-    const double T2_123 = p[177];
-    const double T2_114 = p[178];
-    const double T2_105 = p[179];
-    const double T2_060 = p[180];
-    const double T2_051 = p[181];
-    const double T2_042 = p[182];
-    const double T2_033 = p[183];
-    const double T2_024 = p[184];
-    const double T2_015 = p[185];
-    const double T2_006 = p[186];
     for (k = 0; k < F2BP_O6_RHS_VEC_BLOCK; ++k) {
         const double R_00 = z[0 * F2BP_O6_RHS_VEC_BLOCK + k];
         const double R_01 = z[1 * F2BP_O6_RHS_VEC_BLOCK + k];
@@ -2334,6 +2162,181 @@ F2BP_O6_VEC_INLINE void f2bp_o6_rhs_vec_block(const double *restrict z, const do
         const double P_x = z[18 * F2BP_O6_RHS_VEC_BLOCK + k];
         const double P_y = z[19 * F2BP_O6_RHS_VEC_BLOCK + k];
         const double P_z = z[20 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double G = pb[0 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double m1 = pb[1 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double m2 = pb[2 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I1_00 = pb[3 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I1_01 = pb[4 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I1_02 = pb[5 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I1_11 = pb[6 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I1_12 = pb[7 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I1_22 = pb[8 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I2_00 = pb[9 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I2_01 = pb[10 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I2_02 = pb[11 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I2_11 = pb[12 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I2_12 = pb[13 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double I2_22 = pb[14 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K1_00 = pb[15 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K1_01 = pb[16 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K1_02 = pb[17 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K1_11 = pb[18 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K1_12 = pb[19 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K1_22 = pb[20 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K2_00 = pb[21 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K2_01 = pb[22 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K2_02 = pb[23 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K2_11 = pb[24 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K2_12 = pb[25 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double K2_22 = pb[26 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_300 = pb[27 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_210 = pb[28 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_201 = pb[29 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_120 = pb[30 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_111 = pb[31 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_102 = pb[32 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_030 = pb[33 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_021 = pb[34 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_012 = pb[35 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_003 = pb[36 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_400 = pb[37 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_310 = pb[38 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_301 = pb[39 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_220 = pb[40 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_211 = pb[41 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_202 = pb[42 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_130 = pb[43 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_121 = pb[44 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_112 = pb[45 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_103 = pb[46 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_040 = pb[47 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_031 = pb[48 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_022 = pb[49 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_013 = pb[50 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_004 = pb[51 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_500 = pb[52 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_410 = pb[53 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_401 = pb[54 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_320 = pb[55 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_311 = pb[56 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_302 = pb[57 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_230 = pb[58 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_221 = pb[59 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_212 = pb[60 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_203 = pb[61 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_140 = pb[62 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_131 = pb[63 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_122 = pb[64 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_113 = pb[65 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_104 = pb[66 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_050 = pb[67 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_041 = pb[68 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_032 = pb[69 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_023 = pb[70 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_014 = pb[71 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_005 = pb[72 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_600 = pb[73 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_510 = pb[74 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_501 = pb[75 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_420 = pb[76 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_411 = pb[77 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_402 = pb[78 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_330 = pb[79 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_321 = pb[80 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_312 = pb[81 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_303 = pb[82 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_240 = pb[83 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_231 = pb[84 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_222 = pb[85 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_213 = pb[86 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_204 = pb[87 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_150 = pb[88 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_141 = pb[89 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_132 = pb[90 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_123 = pb[91 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_114 = pb[92 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_105 = pb[93 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_060 = pb[94 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_051 = pb[95 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_042 = pb[96 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_033 = pb[97 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_024 = pb[98 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_015 = pb[99 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T1_006 = pb[100 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_300 = pb[101 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_210 = pb[102 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_201 = pb[103 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_120 = pb[104 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_111 = pb[105 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_102 = pb[106 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_030 = pb[107 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_021 = pb[108 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_012 = pb[109 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_003 = pb[110 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_400 = pb[111 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_310 = pb[112 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_301 = pb[113 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_220 = pb[114 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_211 = pb[115 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_202 = pb[116 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_130 = pb[117 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_121 = pb[118 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_112 = pb[119 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_103 = pb[120 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_040 = pb[121 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_031 = pb[122 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_022 = pb[123 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_013 = pb[124 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_004 = pb[125 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_500 = pb[126 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_410 = pb[127 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_401 = pb[128 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_320 = pb[129 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_311 = pb[130 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_302 = pb[131 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_230 = pb[132 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_221 = pb[133 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_212 = pb[134 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_203 = pb[135 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_140 = pb[136 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_131 = pb[137 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_122 = pb[138 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_113 = pb[139 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_104 = pb[140 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_050 = pb[141 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_041 = pb[142 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_032 = pb[143 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_023 = pb[144 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_014 = pb[145 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_005 = pb[146 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_600 = pb[147 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_510 = pb[148 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_501 = pb[149 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_420 = pb[150 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_411 = pb[151 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_402 = pb[152 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_330 = pb[153 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_321 = pb[154 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_312 = pb[155 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_303 = pb[156 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_240 = pb[157 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_231 = pb[158 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_222 = pb[159 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_213 = pb[160 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_204 = pb[161 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_150 = pb[162 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_141 = pb[163 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_132 = pb[164 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_123 = pb[165 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_114 = pb[166 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_105 = pb[167 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_060 = pb[168 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_051 = pb[169 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_042 = pb[170 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_033 = pb[171 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_024 = pb[172 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_015 = pb[173 * F2BP_O6_RHS_VEC_BLOCK + k];
+        const double T2_006 = pb[174 * F2BP_O6_RHS_VEC_BLOCK + k];
         const double rsq = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z;
         const double rinv = 1.0/sqrt(rsq);
         const double rinv2 = rinv*rinv;
@@ -4183,11 +4186,12 @@ F2BP_O6_VEC_INLINE void f2bp_o6_rhs_vec_block(const double *restrict z, const do
     }
 }
 
-/* n states through blocks of F2BP_O6_RHS_VEC_BLOCK (transposed in and out) */
+/* n states through blocks of F2BP_O6_RHS_VEC_BLOCK (states and parameter rows transposed in, outputs out) */
 F2BP_O6_VEC_INLINE void f2bp_o6_rhs_vec_run(long n, const double *restrict z,
-    const double *restrict p, double *restrict out)
+    const double *restrict P, long p_stride, double *restrict out)
 {
     double zb[F2BP_O6_RHS_NIN * F2BP_O6_RHS_VEC_BLOCK];
+    double pb[175 * F2BP_O6_RHS_VEC_BLOCK];
     double ob[F2BP_O6_RHS_NOUT * F2BP_O6_RHS_VEC_BLOCK];
     long k0;
     for (k0 = 0; k0 < n; k0 += F2BP_O6_RHS_VEC_BLOCK) {
@@ -4195,12 +4199,189 @@ F2BP_O6_VEC_INLINE void f2bp_o6_rhs_vec_run(long n, const double *restrict z,
         long k;
         int i;
         for (k = 0; k < F2BP_O6_RHS_VEC_BLOCK; ++k) {
-            const double *restrict zk = z + (k0 + (k < m ? k : 0)) * F2BP_O6_RHS_NIN;
+            const long kk = k0 + (k < m ? k : 0);
+            const double *restrict zk = z + kk * F2BP_O6_RHS_NIN;
+            const double *restrict pk = P + kk * p_stride;
             for (i = 0; i < F2BP_O6_RHS_NIN; ++i) {
                 zb[i * F2BP_O6_RHS_VEC_BLOCK + k] = zk[i];
             }
+            pb[0 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[0];
+            pb[1 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[1];
+            pb[2 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[2];
+            pb[3 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[3];
+            pb[4 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[4];
+            pb[5 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[5];
+            pb[6 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[7];
+            pb[7 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[8];
+            pb[8 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[11];
+            pb[9 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[12];
+            pb[10 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[13];
+            pb[11 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[14];
+            pb[12 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[16];
+            pb[13 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[17];
+            pb[14 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[20];
+            pb[15 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[21];
+            pb[16 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[22];
+            pb[17 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[23];
+            pb[18 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[25];
+            pb[19 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[26];
+            pb[20 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[29];
+            pb[21 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[30];
+            pb[22 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[31];
+            pb[23 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[32];
+            pb[24 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[34];
+            pb[25 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[35];
+            pb[26 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[38];
+            pb[27 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[39];
+            pb[28 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[40];
+            pb[29 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[41];
+            pb[30 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[42];
+            pb[31 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[43];
+            pb[32 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[44];
+            pb[33 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[45];
+            pb[34 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[46];
+            pb[35 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[47];
+            pb[36 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[48];
+            pb[37 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[49];
+            pb[38 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[50];
+            pb[39 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[51];
+            pb[40 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[52];
+            pb[41 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[53];
+            pb[42 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[54];
+            pb[43 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[55];
+            pb[44 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[56];
+            pb[45 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[57];
+            pb[46 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[58];
+            pb[47 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[59];
+            pb[48 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[60];
+            pb[49 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[61];
+            pb[50 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[62];
+            pb[51 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[63];
+            pb[52 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[64];
+            pb[53 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[65];
+            pb[54 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[66];
+            pb[55 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[67];
+            pb[56 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[68];
+            pb[57 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[69];
+            pb[58 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[70];
+            pb[59 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[71];
+            pb[60 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[72];
+            pb[61 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[73];
+            pb[62 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[74];
+            pb[63 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[75];
+            pb[64 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[76];
+            pb[65 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[77];
+            pb[66 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[78];
+            pb[67 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[79];
+            pb[68 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[80];
+            pb[69 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[81];
+            pb[70 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[82];
+            pb[71 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[83];
+            pb[72 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[84];
+            pb[73 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[85];
+            pb[74 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[86];
+            pb[75 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[87];
+            pb[76 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[88];
+            pb[77 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[89];
+            pb[78 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[90];
+            pb[79 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[91];
+            pb[80 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[92];
+            pb[81 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[93];
+            pb[82 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[94];
+            pb[83 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[95];
+            pb[84 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[96];
+            pb[85 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[97];
+            pb[86 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[98];
+            pb[87 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[99];
+            pb[88 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[100];
+            pb[89 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[101];
+            pb[90 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[102];
+            pb[91 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[103];
+            pb[92 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[104];
+            pb[93 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[105];
+            pb[94 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[106];
+            pb[95 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[107];
+            pb[96 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[108];
+            pb[97 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[109];
+            pb[98 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[110];
+            pb[99 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[111];
+            pb[100 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[112];
+            pb[101 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[113];
+            pb[102 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[114];
+            pb[103 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[115];
+            pb[104 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[116];
+            pb[105 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[117];
+            pb[106 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[118];
+            pb[107 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[119];
+            pb[108 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[120];
+            pb[109 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[121];
+            pb[110 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[122];
+            pb[111 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[123];
+            pb[112 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[124];
+            pb[113 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[125];
+            pb[114 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[126];
+            pb[115 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[127];
+            pb[116 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[128];
+            pb[117 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[129];
+            pb[118 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[130];
+            pb[119 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[131];
+            pb[120 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[132];
+            pb[121 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[133];
+            pb[122 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[134];
+            pb[123 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[135];
+            pb[124 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[136];
+            pb[125 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[137];
+            pb[126 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[138];
+            pb[127 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[139];
+            pb[128 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[140];
+            pb[129 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[141];
+            pb[130 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[142];
+            pb[131 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[143];
+            pb[132 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[144];
+            pb[133 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[145];
+            pb[134 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[146];
+            pb[135 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[147];
+            pb[136 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[148];
+            pb[137 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[149];
+            pb[138 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[150];
+            pb[139 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[151];
+            pb[140 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[152];
+            pb[141 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[153];
+            pb[142 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[154];
+            pb[143 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[155];
+            pb[144 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[156];
+            pb[145 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[157];
+            pb[146 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[158];
+            pb[147 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[159];
+            pb[148 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[160];
+            pb[149 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[161];
+            pb[150 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[162];
+            pb[151 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[163];
+            pb[152 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[164];
+            pb[153 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[165];
+            pb[154 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[166];
+            pb[155 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[167];
+            pb[156 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[168];
+            pb[157 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[169];
+            pb[158 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[170];
+            pb[159 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[171];
+            pb[160 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[172];
+            pb[161 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[173];
+            pb[162 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[174];
+            pb[163 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[175];
+            pb[164 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[176];
+            pb[165 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[177];
+            pb[166 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[178];
+            pb[167 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[179];
+            pb[168 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[180];
+            pb[169 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[181];
+            pb[170 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[182];
+            pb[171 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[183];
+            pb[172 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[184];
+            pb[173 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[185];
+            pb[174 * F2BP_O6_RHS_VEC_BLOCK + k] = pk[186];
         }
-        f2bp_o6_rhs_vec_block(zb, p, ob);
+        f2bp_o6_rhs_vec_block(zb, pb, ob);
         for (k = 0; k < m; ++k) {
             double *restrict ok = out + (k0 + k) * F2BP_O6_RHS_NOUT;
             for (i = 0; i < F2BP_O6_RHS_NOUT; ++i) {
@@ -4212,17 +4393,23 @@ F2BP_O6_VEC_INLINE void f2bp_o6_rhs_vec_run(long n, const double *restrict z,
 
 #ifdef F2BP_O6_VEC_X86
 __attribute__((target("avx2")))
-static void f2bp_o6_rhs_vec_avx2(long n, const double *restrict z, const double *restrict p,
-    double *restrict out)
+static void f2bp_o6_rhs_vec_avx2(long n, const double *restrict z, const double *restrict P,
+    long p_stride, double *restrict out)
 {
-    f2bp_o6_rhs_vec_run(n, z, p, out);
+    f2bp_o6_rhs_vec_run(n, z, P, p_stride, out);
 }
 #endif
+
+void f2bp_o6_rhs_vecp_baseline(long n, const double *restrict z, const double *restrict P,
+    long p_stride, double *restrict out)
+{
+    f2bp_o6_rhs_vec_run(n, z, P, p_stride, out);
+}
 
 void f2bp_o6_rhs_vec_baseline(long n, const double *restrict z, const double *restrict p,
     double *restrict out)
 {
-    f2bp_o6_rhs_vec_run(n, z, p, out);
+    f2bp_o6_rhs_vec_run(n, z, p, 0, out);
 }
 
 int f2bp_o6_rhs_vec_isa(void)
@@ -4234,16 +4421,22 @@ int f2bp_o6_rhs_vec_isa(void)
 #endif
 }
 
-void f2bp_o6_rhs_vec(long n, const double *restrict z, const double *restrict p,
-    double *restrict out)
+void f2bp_o6_rhs_vecp(long n, const double *restrict z, const double *restrict P,
+    long p_stride, double *restrict out)
 {
 #ifdef F2BP_O6_VEC_X86
     if (__builtin_cpu_supports("avx2")) {
-        f2bp_o6_rhs_vec_avx2(n, z, p, out);
+        f2bp_o6_rhs_vec_avx2(n, z, P, p_stride, out);
         return;
     }
 #endif
-    f2bp_o6_rhs_vec_baseline(n, z, p, out);
+    f2bp_o6_rhs_vec_run(n, z, P, p_stride, out);
+}
+
+void f2bp_o6_rhs_vec(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o6_rhs_vecp(n, z, p, 0, out);
 }
 
 /*
