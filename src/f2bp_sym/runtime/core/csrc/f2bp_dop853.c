@@ -201,18 +201,30 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y)
     memcpy(y, work + DOP_HDR, (size_t)n * sizeof(double));
 }
 
-static void dop_stage_arg(long n, const double *y, double h, const double *k, int s, double *y1)
+/* y1 = y + h sum_{j < s} a_sj k_j; per component the sum runs over j ascending from 0.0
+ * (the nonzero a_sj only), accumulated in y1 stage by stage so that the loops over the
+ * components are contiguous (the compiler vectorises them; the same operations in the same
+ * order per component as a sum taken component by component) */
+static void dop_stage_arg(long n, const double *restrict y, double h, const double *restrict k,
+                          int s, double *restrict y1)
 {
     long i;
     int j;
     for (i = 0; i < n; ++i) {
-        double acc = 0.0;
-        for (j = 0; j < s; ++j) {
-            if (DOP_A[s][j] != 0.0) {
-                acc += DOP_A[s][j] * k[j * n + i];
-            }
+        y1[i] = 0.0;
+    }
+    for (j = 0; j < s; ++j) {
+        const double a = DOP_A[s][j];
+        const double *restrict kj = k + j * n;
+        if (a == 0.0) {
+            continue;
         }
-        y1[i] = y[i] + h * acc;
+        for (i = 0; i < n; ++i) {
+            y1[i] += a * kj[i];
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        y1[i] = y[i] + h * y1[i];
     }
 }
 
