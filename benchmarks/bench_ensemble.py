@@ -35,8 +35,21 @@ def run(setup: bc.Setup, hy: Any, n_states: int, n_scipy: int, n_scipy_numpy: in
     bc.log(f"  {secs:.2f} s, {n_states * setup.orbits / secs:.0f} orbits/s")
     bc.log(f"section 4: f2bp dop853 simulate_batch, {n_states} states in one C call")
     secs, b = bc.wall(lambda: f2bp_sym.simulate_batch(Z0, P, t_eval, rtol=tol, atol=tol))
-    res["rows"].append({"name": "f2bp dop853, `simulate_batch` (all states in one C call)",
+    res["rows"].append({"name": f"f2bp dop853, `simulate_batch` (all states in one C call, "
+                                f"{b.path} path)",
                         "short": "f2bp simulate_batch",
+                        "states": n_states, "measured": n_states, "wall": secs,
+                        "orbits_per_s": n_states * setup.orbits / secs,
+                        "extrapolated": False,
+                        "max_diff_vs_f2bp": max(bc.block_rel_err(b.z[i, -1], finals[i])
+                                                for i in range(n_states))})
+    bc.log(f"  {secs:.2f} s, {n_states * setup.orbits / secs:.0f} orbits/s")
+    bc.log(f"section 4: f2bp dop853 simulate_batch per-state path, {n_states} states")
+    secs, b = bc.wall(lambda: f2bp_sym.simulate_batch(Z0, P, t_eval, rtol=tol, atol=tol,
+                                                      lockstep=False))
+    res["rows"].append({"name": "f2bp dop853, `simulate_batch(lockstep=False)` (one C call, "
+                                "the states one after the other)",
+                        "short": "f2bp simulate_batch per-state",
                         "states": n_states, "measured": n_states, "wall": secs,
                         "orbits_per_s": n_states * setup.orbits / secs,
                         "extrapolated": False,

@@ -132,10 +132,13 @@ def peer_rows(hy: Any, n: int, hy_tols: tuple[float, ...], f2bp_tols: tuple[floa
 
     for method, tol in [("dop853", x) for x in f2bp_tols] + [("gbs", f2bp_tols[0])]:
         f2bp_sym.simulate_batch(Z[:1], Ps[:1], t, method=method, rtol=tol, atol=tol)  # warm
-        wall, b = bc.wall(lambda m=method, tl=tol: f2bp_sym.simulate_batch(
-            Z, Ps, t, method=m, rtol=tl, atol=tl))
-        add(f"f2bp simulate_batch ({method}, tol {tol:g}), one C call", wall, 1, b.z[:, -1],
-            "f2bp", tol)
+        # dop853: the lockstep path (stages of all samples through the vectorised rhs), then
+        # the per-state path (one sample after the other in the same C call); gbs: per-state
+        for lock in ((True, False) if method == "dop853" else (False,)):
+            wall, b = bc.wall(lambda m=method, tl=tol, lk=lock: f2bp_sym.simulate_batch(
+                Z, Ps, t, method=m, rtol=tl, atol=tl, lockstep=lk))
+            add(f"f2bp simulate_batch ({method}{', ' + b.path if method == 'dop853' else ''}, "
+                f"tol {tol:g}), one C call", wall, 1, b.z[:, -1], "f2bp", tol)
         wall, fin = bc.wall(lambda m=method, tl=tol: np.stack([f2bp_sym.simulate(
             Z[i], Ps[i], t, method=m, rtol=tl, atol=tl).z[-1] for i in range(n)]))
         add(f"f2bp simulate loop ({method}, tol {tol:g})", wall, 1, fin, "f2bp-loop", tol)

@@ -143,8 +143,11 @@ def ensemble_row(r9: dict[str, Any] | None) -> list[list[str]]:
                         f"(err {f['max_err']:.1e}) vs {h['name']}: "
                         f"{h['per_sample_core_s'] * 1e3:.1f} ms (err {h['max_err']:.1e}): "
                         f"{ratio:.2f}x", _yes(ratio >= 2.0), "" if ratio >= 2.0 else
-                        "heyoka's batch mode steps several samples per SIMD lane group in one "
-                        "Taylor step; f2bp steps each sample with scalar code (section 9)"])
+                        "heyoka's batch mode advances 4 samples per SIMD Taylor step; f2bp's "
+                        "lockstep dop853 evaluates the stages of all samples through the 4-wide "
+                        "vectorised rhs, but each sample's stage combinations, error estimate "
+                        "and step control stay scalar, and at order 2 they cost as much as the "
+                        "vectorised rhs (docs/performance.md, section 9)"])
     return out
 
 
