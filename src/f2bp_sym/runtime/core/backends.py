@@ -254,6 +254,11 @@ class CBackend:
             isa.argtypes = []
             self._batch["rhs"] = vec
             self.vec_isa = int(isa())
+        #: address of ``f2bp_oN_rhs_vecp`` (the vectorised rhs with one parameter row per
+        #: state, an ``f2bp_rhs_vecp_fn`` for the lockstep dop853), None when not generated
+        self.rhs_vecp_ptr: int | None = None
+        if hasattr(self.lib, f"f2bp_o{N}_rhs_vecp"):
+            self.rhs_vecp_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_rhs_vecp")
         self.rhs_ptr = self.system_ptr("rhs")
         self.potential_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_potential")
         self.rhs_attitude_ptr = self.system_ptr("rhs_attitude")
