@@ -18,8 +18,9 @@ heyoka is set up the way its users would set it up:
 
 Everything is measured in one run by :func:`run`: the long-double reference, heyoka's and f2bp's
 tolerance sweeps, the cost at equal accuracy (final-state error <= 1e-11 after 100 orbits), and
-the right-hand-side cost per state (f2bp C ``rhs``, heyoka cfunc with
-p as par[] and folded in as constants).  ``python benchmarks/bench_heyoka_best.py`` prints
+the right-hand-side cost per state (f2bp C ``rhs``, general and specialised for
+reflection-symmetric bodies, heyoka cfunc with p as par[] and folded in as constants).
+``python benchmarks/bench_heyoka_best.py`` prints
 the JSON; ``--quick`` is a smoke run.
 """
 
@@ -363,9 +364,10 @@ def principal_params(order: int):
 def rhs_costs(hy, orders: list[int], n: int, rounds: int) -> list[dict[str, Any]]:
     """Batched RHS cost per state (one call over n states, best of ``rounds`` in turns):
     f2bp C ``rhs`` at principal parameters (the vectorised kernel ``f2bp_oN_rhs_vec``, its
-    baseline instance and the scalar loop ``f2bp_oN_rhs_batch``), and heyoka cfunc of f2bp's
-    program (and at order 2 of the closed-form model), each with p as par[] and folded in as
-    constants (single thread; compact mode from order 4)."""
+    baseline instance and the scalar loop ``f2bp_oN_rhs_batch``; the kernel specialised for
+    reflection-symmetric bodies ``f2bp_oN_rhs_sym_vec`` when the runtime picks it), and heyoka
+    cfunc of f2bp's program (and at order 2 of the closed-form model), each with p as par[]
+    and folded in as constants (single thread; compact mode from order 4)."""
     import ctypes
 
     import bench_heyoka as bh
@@ -383,24 +385,31 @@ def rhs_costs(hy, orders: list[int], n: int, rounds: int) -> list[dict[str, Any]
         P = principal_params(order)
         pv = np.array(P.vector)
         pv.flags.writeable = False
-        info: dict[str, Any] = {"order": order, "build_s": {}, "ops": {}}
-        fns: dict[str, Any] = {
-            "f2bp C rhs": lambda pv=pv: f2bp_sym.rhs(Z, pv, backend="c"),
-        }
-        # the same program one state at a time (f2bp_oN_rhs_batch) and the vectorised
-        # kernel's baseline instance (no AVX2): what the structure-of-arrays kernel gains
+        # the kernel f2bp_sym.rhs and the integrators pick for these parameters: the one
+        # specialised for reflection-symmetric bodies (rhs_sym) when p has exact zeros there
+        info: dict[str, Any] = {"order": order, "build_s": {}, "ops": {},
+                                "runtime_kernel": backends.select_system("rhs", order, pv)}
+        fns: dict[str, Any] = {}
         be = backends.get_backend(order, "c")
         if isinstance(be, backends.CBackend):
             out = np.empty_like(Z)
-            for label, sym in (("f2bp C rhs, scalar loop", "batch"),
-                               ("f2bp C rhs, vectorised baseline (no AVX2)", "vec_baseline")):
-                cfn = getattr(be.lib, f"f2bp_o{order}_rhs_{sym}")
+            # the general kernel (f2bp_oN_rhs_vec, what f2bp_sym.rhs runs for any p), the same
+            # program one state at a time (f2bp_oN_rhs_batch), the vectorised kernel's
+            # baseline instance (no AVX2), and the sym kernel (f2bp_oN_rhs_sym_vec)
+            kernels = [("f2bp C rhs", "rhs_vec"), ("f2bp C rhs, scalar loop", "rhs_batch"),
+                       ("f2bp C rhs, vectorised baseline (no AVX2)", "rhs_vec_baseline")]
+            if info["runtime_kernel"] == "rhs_sym":
+                kernels.append(("f2bp C rhs, sym kernel", "rhs_sym_vec"))
+            for label, sym in kernels:
+                cfn = getattr(be.lib, f"f2bp_o{order}_{sym}")
                 args = (ctypes.c_long(n), ctypes.c_void_p(Z.ctypes.data),
                         ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(out.ctypes.data))
                 fns[label] = lambda cfn=cfn, args=args, out=out: cfn(*args)
             info["vec_isa"] = be.vec_isa
+        else:  # no compiler: the public entry point (NumPy)
+            fns["f2bp C rhs"] = lambda pv=pv: f2bp_sym.rhs(Z, pv, backend="c")
         src = bc.ROOT / "generated" / f"f2bp_o{order}.c"
-        info["ops"].update(c_ops(src, [f"f2bp_o{order}_rhs"]))
+        info["ops"].update(c_ops(src, [f"f2bp_o{order}_rhs", f"f2bp_o{order}_rhs_sym"]))
         # heyoka's from_sympy takes no rationals like 1/3 (the order >= 3 programs have them):
         # bench_heyoka gives them as doubles
         if hy is not None:
@@ -494,12 +503,16 @@ def markdown(R: dict[str, Any]) -> str:
                      f"{g(r['err'])} |")
     L += ["", "RHS cost per state (batched, 20000 random states, best of 15 in turns; "
           "principal-axes Didymos parameters; heyoka cfunc single thread, compact mode from "
-          "order 4):", "", "| order | implementation | ns/state | operations |",
-          "|---|---|---|---|"]
+          "order 4; \"f2bp C rhs\" is the general kernel, \"sym kernel\" the one generated "
+          "with the moments that vanish for reflection-symmetric bodies fixed to 0, which "
+          "the runtime picks for these parameters: "
+          + ", ".join(f"order {r['order']} {r.get('runtime_kernel', 'rhs')}"
+                      for r in R.get("rhs", [])) + "):",
+          "", "| order | implementation | ns/state | operations |", "|---|---|---|---|"]
     for row in R.get("rhs", []):
         ops = row.get("ops", {})
         o = row["order"]
-        names = {"f2bp C rhs": f"f2bp_o{o}_rhs"}
+        names = {"f2bp C rhs": f"f2bp_o{o}_rhs", "f2bp C rhs, sym kernel": f"f2bp_o{o}_rhs_sym"}
         for k, v in row["ns_per_state"].items():
             L.append(f"| {o} | {k} | {v:.0f} | {ops.get(names.get(k, k), '-')} |")
     L.append("")

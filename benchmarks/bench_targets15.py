@@ -65,7 +65,10 @@ def rhs_rows(hb: dict[str, Any]) -> list[list[str]]:
     rows = []
     for row in hb.get("rhs", []):
         o, ns = row["order"], row["ns_per_state"]
-        f = _best(ns, "f2bp")
+        # the kernel the runtime runs for these parameters (f2bp_sym.rhs, the integrators)
+        kernel = row.get("runtime_kernel", "rhs")
+        label = "f2bp C rhs, sym kernel" if kernel == "rhs_sym" else "f2bp C rhs"
+        f = (label, ns[label]) if label in ns else _best(ns, "f2bp")
         hp, hc = _best(ns, "heyoka", "par[]"), _best(ns, "heyoka", "constants")
         target = (f"batched RHS per state <= 0.5x heyoka cfunc (p as par[]) and <= heyoka "
                   f"cfunc with p as constants (issue 15), order {o}")
@@ -76,7 +79,8 @@ def rhs_rows(hb: dict[str, Any]) -> list[list[str]]:
         r_par = f[1] / hp[1]
         r_con = f[1] / hc[1] if hc else None
         met = r_par <= 0.5 and (r_con is None or r_con <= 1.0)
-        rows.append([target, f"{f[0]} {f[1]:.0f} ns vs {hp[0]} {hp[1]:.0f} ns ({r_par:.2f}x)"
+        rows.append([target, f"{f[0]} (the kernel the runtime picks here: {kernel}) "
+                     f"{f[1]:.0f} ns vs {hp[0]} {hp[1]:.0f} ns ({r_par:.2f}x)"
                      + (f" and {hc[0]} {hc[1]:.0f} ns ({r_con:.2f}x)" if hc else ""),
                      _yes(met), "" if met else "see section 8 and docs/performance.md"])
     return rows

@@ -54,6 +54,8 @@
 #define F2BP_O2_PARAM_JACOBIAN_NOUT 504
 #define F2BP_O2_RHS_SENSITIVITY_NIN 991
 #define F2BP_O2_RHS_SENSITIVITY_NOUT 991
+#define F2BP_O2_RHS_SYM_NIN 21
+#define F2BP_O2_RHS_SYM_NOUT 21
 
 #ifdef __cplusplus
 extern "C" {
@@ -140,6 +142,18 @@ void f2bp_o2_param_jacobian_batch(long n, const double *z, const double *p, doub
 /* ydot = [zdot, J Phi, 0 (1 + k), J S + dzdot/dp[:, sel]] for y = [z, Phi, k, sel (k), S (21 x k)] (991 inputs, 991 outputs) */
 void f2bp_o2_rhs_sensitivity(const double *z, const double *p, double *out);
 void f2bp_o2_rhs_sensitivity_batch(long n, const double *z, const double *p, double *out);
+
+/* zdot = {z, H} for reflection-symmetric bodies: the entries reflection_zero_params(N) of p are taken as 0 (not read) (21 inputs, 21 outputs) */
+void f2bp_o2_rhs_sym(const double *z, const double *p, double *out);
+void f2bp_o2_rhs_sym_batch(long n, const double *z, const double *p, double *out);
+/* f2bp_o2_rhs_sym_batch vectorised across states (same results bit for bit), picking the AVX2
+ * instance at run time when the CPU has it; _baseline: the instance of the compiler flags;
+ * _isa: 2 when f2bp_o2_rhs_sym_vec uses AVX2, else 0 */
+void f2bp_o2_rhs_sym_vec(long n, const double *z, const double *p, double *out);
+void f2bp_o2_rhs_sym_vec_baseline(long n, const double *z, const double *p, double *out);
+int f2bp_o2_rhs_sym_vec_isa(void);
+/* f2bp_o2_rhs_sym when p has exact zeros at every entry it takes as 0, else f2bp_o2_rhs */
+void f2bp_o2_rhs_auto(const double *z, const double *p, double *out);
 
 #ifdef __cplusplus
 }

@@ -14,7 +14,7 @@ ORDER = 3
 NSTATE = 21
 NSTATE_ATTITUDE = 30
 NPARAMS = 59
-FUNCTIONS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_tidal", "rhs_solar", "energy_solar", "energy_gradient", "energy_hessian", "casimir_gradient", "casimir_hessian", "param_jacobian", "rhs_sensitivity")
+FUNCTIONS = ("rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_tidal", "rhs_solar", "energy_solar", "energy_gradient", "energy_hessian", "casimir_gradient", "casimir_hessian", "param_jacobian", "rhs_sensitivity", "rhs_sym")
 INPUT_LENGTHS = {
     "rhs": 21,
     "jacobian": 21,
@@ -34,6 +34,7 @@ INPUT_LENGTHS = {
     "casimir_hessian": 21,
     "param_jacobian": 46,
     "rhs_sensitivity": 991,
+    "rhs_sym": 21,
 }
 OUTPUT_SHAPES = {
     "rhs": (21,),
@@ -54,9 +55,10 @@ OUTPUT_SHAPES = {
     "casimir_hessian": (21, 21),
     "param_jacobian": (21, 24),
     "rhs_sensitivity": (991,),
+    "rhs_sym": (21,),
 }
 
-__all__ = ["ORDER", "NSTATE", "NSTATE_ATTITUDE", "NPARAMS", "FUNCTIONS", "INPUT_LENGTHS", "OUTPUT_SHAPES", "rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_tidal", "rhs_solar", "energy_solar", "energy_gradient", "energy_hessian", "casimir_gradient", "casimir_hessian", "param_jacobian", "rhs_sensitivity"]
+__all__ = ["ORDER", "NSTATE", "NSTATE_ATTITUDE", "NPARAMS", "FUNCTIONS", "INPUT_LENGTHS", "OUTPUT_SHAPES", "rhs", "jacobian", "energy", "casimir", "potential", "velocities", "rhs_attitude", "impact", "rhs_variational", "rhs_tidal", "rhs_solar", "energy_solar", "energy_gradient", "energy_hessian", "casimir_gradient", "casimir_hessian", "param_jacobian", "rhs_sensitivity", "rhs_sym"]
 
 
 def _inputs(z: np.ndarray, p: np.ndarray, nin: int) -> tuple[np.ndarray, np.ndarray]:
@@ -6403,4 +6405,192 @@ def rhs_sensitivity(z: np.ndarray, p: np.ndarray) -> np.ndarray:
     S = z[..., s0:s0 + n * k].reshape(z.shape[:-1] + (n, k))
     out[..., s0:s0 + n * k] = (np.matmul(jac, S) + dense[..., sel]).reshape(
         z.shape[:-1] + (n * k,))
+    return out
+
+
+def rhs_sym(z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """zdot = {z, H} for reflection-symmetric bodies: the entries reflection_zero_params(N) of p are taken as 0 (not read).
+
+    Returns shape (21,) for one state, (n, 21) for n states.
+    operations: 534 (298 mul, 127 add, 57 sub, 35 neg, 12 div, 5 pow).
+    """
+    z, p = _inputs(z, p, 21)
+    R_00 = z[..., 0]
+    R_01 = z[..., 1]
+    R_02 = z[..., 2]
+    R_10 = z[..., 3]
+    R_11 = z[..., 4]
+    R_12 = z[..., 5]
+    R_20 = z[..., 6]
+    R_21 = z[..., 7]
+    R_22 = z[..., 8]
+    Pi1_x = z[..., 9]
+    Pi1_y = z[..., 10]
+    Pi1_z = z[..., 11]
+    Pi2_x = z[..., 12]
+    Pi2_y = z[..., 13]
+    Pi2_z = z[..., 14]
+    Gamma_x = z[..., 15]
+    Gamma_y = z[..., 16]
+    Gamma_z = z[..., 17]
+    P_x = z[..., 18]
+    P_y = z[..., 19]
+    P_z = z[..., 20]
+    G = p[0]
+    m1 = p[1]
+    m2 = p[2]
+    I1_00 = p[3]
+    I1_11 = p[7]
+    I1_22 = p[11]
+    I2_00 = p[12]
+    I2_11 = p[16]
+    I2_22 = p[20]
+    K1_00 = p[21]
+    K1_11 = p[25]
+    K1_22 = p[29]
+    K2_00 = p[30]
+    K2_11 = p[34]
+    K2_22 = p[38]
+    rsq = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z
+    rinv = 1.0/np.sqrt(rsq)
+    rinv2 = rinv*rinv
+    x0 = (1.0/4.0)*I1_00
+    x1 = (1.0/4.0)*I1_11
+    x2 = (1.0/4.0)*I1_22
+    t1_2_0_0 = -x0 + x1 + x2
+    x3 = rinv*rinv2
+    dr_1_0_0 = -Gamma_x*x3
+    x4 = 3.0*Gamma_x
+    dr_2_0_0 = -rinv2*(dr_1_0_0*x4 + rinv)
+    dr_0_1_0 = -Gamma_y*x3
+    x5 = 2.0*dr_1_0_0
+    dr_1_1_0 = -rinv2*(Gamma_x*dr_0_1_0 + Gamma_y*x5)
+    dr_0_0_1 = -Gamma_z*x3
+    dr_1_0_1 = -rinv2*(Gamma_x*dr_0_0_1 + Gamma_z*x5)
+    t1_0_2_0 = x0 - x1 + x2
+    x6 = 3.0*Gamma_y
+    dr_0_2_0 = -rinv2*(dr_0_1_0*x6 + rinv)
+    x7 = 2.0*dr_0_1_0
+    dr_0_1_1 = -rinv2*(Gamma_y*dr_0_0_1 + Gamma_z*x7)
+    t1_0_0_2 = x0 + x1 - x2
+    dr_0_0_2 = -rinv2*(3.0*Gamma_z*dr_0_0_1 + rinv)
+    dr_3_0_0 = -rinv2*(5.0*Gamma_x*dr_2_0_0 + 4.0*dr_1_0_0)
+    x8 = 2.0*dr_2_0_0
+    dr_2_1_0 = -rinv2*(Gamma_y*x8 + dr_0_1_0 + dr_1_1_0*x4)
+    dr_2_0_1 = -rinv2*(Gamma_z*x8 + dr_0_0_1 + dr_1_0_1*x4)
+    dr_1_2_0 = -rinv2*(Gamma_x*dr_0_2_0 + 4.0*Gamma_y*dr_1_1_0 + x5)
+    x9 = 2.0*Gamma_z
+    dr_1_1_1 = -rinv2*(Gamma_x*dr_0_1_1 + 2.0*Gamma_y*dr_1_0_1 + dr_1_1_0*x9)
+    x10 = 4.0*Gamma_z
+    dr_1_0_2 = -rinv2*(Gamma_x*dr_0_0_2 + dr_1_0_1*x10 + x5)
+    dr_0_3_0 = -rinv2*(5.0*Gamma_y*dr_0_2_0 + 4.0*dr_0_1_0)
+    dr_0_2_1 = -rinv2*(dr_0_0_1 + dr_0_1_1*x6 + dr_0_2_0*x9)
+    dr_0_1_2 = -rinv2*(Gamma_y*dr_0_0_2 + dr_0_1_1*x10 + x7)
+    dr_0_0_3 = -rinv2*(5.0*Gamma_z*dr_0_0_2 + 4.0*dr_0_0_1)
+    x11 = (1.0/2.0)*I2_00
+    x12 = (1.0/2.0)*I2_11
+    x13 = (1.0/2.0)*I2_22
+    x14 = -x11 + x12 + x13
+    mr_1_0_0_1_0_0 = R_00*x14
+    x15 = x11 - x12 + x13
+    mr_1_0_0_0_1_0 = R_01*x15
+    x16 = x11 + x12 - x13
+    mr_1_0_0_0_0_1 = R_02*x16
+    mr_2_0_0_0_0_0 = R_00*mr_1_0_0_1_0_0 + R_01*mr_1_0_0_0_1_0 + R_02*mr_1_0_0_0_0_1
+    ef_2_0_0_0_0_0 = dr_2_0_0*m1
+    mr_0_1_0_1_0_0 = R_10*x14
+    mr_0_1_0_0_1_0 = R_11*x15
+    mr_0_1_0_0_0_1 = R_12*x16
+    mr_1_1_0_0_0_0 = R_00*mr_0_1_0_1_0_0 + R_01*mr_0_1_0_0_1_0 + R_02*mr_0_1_0_0_0_1
+    ef_1_1_0_0_0_0 = dr_1_1_0*m1
+    mr_0_0_1_1_0_0 = R_20*x14
+    mr_0_0_1_0_1_0 = R_21*x15
+    mr_0_0_1_0_0_1 = R_22*x16
+    mr_1_0_1_0_0_0 = R_00*mr_0_0_1_1_0_0 + R_01*mr_0_0_1_0_1_0 + R_02*mr_0_0_1_0_0_1
+    ef_1_0_1_0_0_0 = dr_1_0_1*m1
+    mr_0_2_0_0_0_0 = R_10*mr_0_1_0_1_0_0 + R_11*mr_0_1_0_0_1_0 + R_12*mr_0_1_0_0_0_1
+    ef_0_2_0_0_0_0 = dr_0_2_0*m1
+    mr_0_1_1_0_0_0 = R_10*mr_0_0_1_1_0_0 + R_11*mr_0_0_1_0_1_0 + R_12*mr_0_0_1_0_0_1
+    ef_0_1_1_0_0_0 = dr_0_1_1*m1
+    mr_0_0_2_0_0_0 = R_20*mr_0_0_1_1_0_0 + R_21*mr_0_0_1_0_1_0 + R_22*mr_0_0_1_0_0_1
+    ef_0_0_2_0_0_0 = dr_0_0_2*m1
+    Vz_0 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_1_0_0 + ef_1_1_0_0_0_0*mr_0_1_0_1_0_0 + ef_2_0_0_0_0_0*mr_1_0_0_1_0_0)
+    Vz_1 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_1_0 + ef_1_1_0_0_0_0*mr_0_1_0_0_1_0 + ef_2_0_0_0_0_0*mr_1_0_0_0_1_0)
+    Vz_2 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_0_1 + ef_1_1_0_0_0_0*mr_0_1_0_0_0_1 + ef_2_0_0_0_0_0*mr_1_0_0_0_0_1)
+    Vz_3 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_1_0_0 + ef_0_2_0_0_0_0*mr_0_1_0_1_0_0 + ef_1_1_0_0_0_0*mr_1_0_0_1_0_0)
+    Vz_4 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_1_0 + ef_0_2_0_0_0_0*mr_0_1_0_0_1_0 + ef_1_1_0_0_0_0*mr_1_0_0_0_1_0)
+    Vz_5 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_0_1 + ef_0_2_0_0_0_0*mr_0_1_0_0_0_1 + ef_1_1_0_0_0_0*mr_1_0_0_0_0_1)
+    Vz_6 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_1_0_0 + ef_0_1_1_0_0_0*mr_0_1_0_1_0_0 + ef_1_0_1_0_0_0*mr_1_0_0_1_0_0)
+    Vz_7 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_1_0 + ef_0_1_1_0_0_0*mr_0_1_0_0_1_0 + ef_1_0_1_0_0_0*mr_1_0_0_0_1_0)
+    Vz_8 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_0_1 + ef_0_1_1_0_0_0*mr_0_1_0_0_0_1 + ef_1_0_1_0_0_0*mr_1_0_0_0_0_1)
+    ef_0_0_0_1_0_0 = dr_1_0_0*m1 + dr_1_0_2*t1_0_0_2 + dr_1_2_0*t1_0_2_0 + dr_3_0_0*t1_2_0_0
+    ef_2_0_0_1_0_0 = dr_3_0_0*m1
+    x17 = dr_2_1_0*m1
+    ef_1_1_0_1_0_0 = x17
+    x18 = dr_2_0_1*m1
+    ef_1_0_1_1_0_0 = x18
+    x19 = dr_1_2_0*m1
+    ef_0_2_0_1_0_0 = x19
+    x20 = dr_1_1_1*m1
+    ef_0_1_1_1_0_0 = x20
+    x21 = dr_1_0_2*m1
+    ef_0_0_2_1_0_0 = x21
+    x22 = (1.0/2.0)*mr_0_0_2_0_0_0
+    x23 = (1.0/2.0)*mr_0_2_0_0_0_0
+    x24 = (1.0/2.0)*mr_2_0_0_0_0_0
+    Vz_15 = -G*(ef_0_0_0_1_0_0*m2 + ef_0_0_2_1_0_0*x22 + ef_0_1_1_1_0_0*mr_0_1_1_0_0_0 + ef_0_2_0_1_0_0*x23 + ef_1_0_1_1_0_0*mr_1_0_1_0_0_0 + ef_1_1_0_1_0_0*mr_1_1_0_0_0_0 + ef_2_0_0_1_0_0*x24)
+    ef_0_0_0_0_1_0 = dr_0_1_0*m1 + dr_0_1_2*t1_0_0_2 + dr_0_3_0*t1_0_2_0 + dr_2_1_0*t1_2_0_0
+    ef_2_0_0_0_1_0 = x17
+    ef_1_1_0_0_1_0 = x19
+    ef_1_0_1_0_1_0 = x20
+    ef_0_2_0_0_1_0 = dr_0_3_0*m1
+    x25 = dr_0_2_1*m1
+    ef_0_1_1_0_1_0 = x25
+    x26 = dr_0_1_2*m1
+    ef_0_0_2_0_1_0 = x26
+    Vz_16 = -G*(ef_0_0_0_0_1_0*m2 + ef_0_0_2_0_1_0*x22 + ef_0_1_1_0_1_0*mr_0_1_1_0_0_0 + ef_0_2_0_0_1_0*x23 + ef_1_0_1_0_1_0*mr_1_0_1_0_0_0 + ef_1_1_0_0_1_0*mr_1_1_0_0_0_0 + ef_2_0_0_0_1_0*x24)
+    ef_0_0_0_0_0_1 = dr_0_0_1*m1 + dr_0_0_3*t1_0_0_2 + dr_0_2_1*t1_0_2_0 + dr_2_0_1*t1_2_0_0
+    ef_2_0_0_0_0_1 = x18
+    ef_1_1_0_0_0_1 = x20
+    ef_1_0_1_0_0_1 = x21
+    ef_0_2_0_0_0_1 = x25
+    ef_0_1_1_0_0_1 = x26
+    ef_0_0_2_0_0_1 = dr_0_0_3*m1
+    Vz_17 = -G*(ef_0_0_0_0_0_1*m2 + ef_0_0_2_0_0_1*x22 + ef_0_1_1_0_0_1*mr_0_1_1_0_0_0 + ef_0_2_0_0_0_1*x23 + ef_1_0_1_0_0_1*mr_1_0_1_0_0_0 + ef_1_1_0_0_0_1*mr_1_1_0_0_0_0 + ef_2_0_0_0_0_1*x24)
+    Hz_9 = -Gamma_y*K1_00*P_z + Gamma_z*K1_00*P_y + K1_00*Pi1_x
+    Hz_10 = Gamma_x*K1_11*P_z - Gamma_z*K1_11*P_x + K1_11*Pi1_y
+    Hz_11 = -Gamma_x*K1_22*P_y + Gamma_y*K1_22*P_x + K1_22*Pi1_z
+    Hz_12 = K2_00*Pi2_x
+    Hz_13 = K2_11*Pi2_y
+    Hz_14 = K2_22*Pi2_z
+    Hz_15 = Hz_10*P_z - Hz_11*P_y + Vz_15
+    Hz_16 = Hz_11*P_x - Hz_9*P_z + Vz_16
+    Hz_17 = -Hz_10*P_x + Hz_9*P_y + Vz_17
+    x27 = 1.0/m1
+    x28 = 1.0/m2
+    Hz_18 = Gamma_y*Hz_11 - Gamma_z*Hz_10 + P_x*x27 + P_x*x28
+    Hz_19 = -Gamma_x*Hz_11 + Gamma_z*Hz_9 + P_y*x27 + P_y*x28
+    Hz_20 = Gamma_x*Hz_10 - Gamma_y*Hz_9 + P_z*x27 + P_z*x28
+    out = np.zeros(z.shape[:-1] + (21,))
+    out[..., 0] = -Hz_10*R_20 + Hz_11*R_10 - Hz_13*R_02 + Hz_14*R_01
+    out[..., 1] = -Hz_10*R_21 + Hz_11*R_11 + Hz_12*R_02 - Hz_14*R_00
+    out[..., 2] = -Hz_10*R_22 + Hz_11*R_12 - Hz_12*R_01 + Hz_13*R_00
+    out[..., 3] = -Hz_11*R_00 - Hz_13*R_12 + Hz_14*R_11 + Hz_9*R_20
+    out[..., 4] = -Hz_11*R_01 + Hz_12*R_12 - Hz_14*R_10 + Hz_9*R_21
+    out[..., 5] = -Hz_11*R_02 - Hz_12*R_11 + Hz_13*R_10 + Hz_9*R_22
+    out[..., 6] = Hz_10*R_00 - Hz_13*R_22 + Hz_14*R_21 - Hz_9*R_10
+    out[..., 7] = Hz_10*R_01 + Hz_12*R_22 - Hz_14*R_20 - Hz_9*R_11
+    out[..., 8] = Hz_10*R_02 - Hz_12*R_21 + Hz_13*R_20 - Hz_9*R_12
+    out[..., 9] = -Hz_10*Pi1_z + Hz_11*Pi1_y + R_10*Vz_6 + R_11*Vz_7 + R_12*Vz_8 - R_20*Vz_3 - R_21*Vz_4 - R_22*Vz_5
+    out[..., 10] = -Hz_11*Pi1_x + Hz_9*Pi1_z - R_00*Vz_6 - R_01*Vz_7 - R_02*Vz_8 + R_20*Vz_0 + R_21*Vz_1 + R_22*Vz_2
+    out[..., 11] = Hz_10*Pi1_x - Hz_9*Pi1_y + R_00*Vz_3 + R_01*Vz_4 + R_02*Vz_5 - R_10*Vz_0 - R_11*Vz_1 - R_12*Vz_2
+    out[..., 12] = -Hz_13*Pi2_z + Hz_14*Pi2_y + R_01*Vz_2 - R_02*Vz_1 + R_11*Vz_5 - R_12*Vz_4 + R_21*Vz_8 - R_22*Vz_7
+    out[..., 13] = Hz_12*Pi2_z - Hz_14*Pi2_x - R_00*Vz_2 + R_02*Vz_0 - R_10*Vz_5 + R_12*Vz_3 - R_20*Vz_8 + R_22*Vz_6
+    out[..., 14] = -Hz_12*Pi2_y + Hz_13*Pi2_x + R_00*Vz_1 - R_01*Vz_0 + R_10*Vz_4 - R_11*Vz_3 + R_20*Vz_7 - R_21*Vz_6
+    out[..., 15] = Hz_18
+    out[..., 16] = Hz_19
+    out[..., 17] = Hz_20
+    out[..., 18] = -Hz_15
+    out[..., 19] = -Hz_16
+    out[..., 20] = -Hz_17
     return out

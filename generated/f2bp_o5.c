@@ -1292,6 +1292,7 @@ void f2bp_o5_rhs_batch(long n, const double *restrict z, const double *restrict 
  * else f2bp_o5_rhs_vec_baseline (the instruction set of the compiler flags);
  * f2bp_o5_rhs_vec_isa() says which: 2 for AVX2, 0 for the baseline.
  */
+#ifndef F2BP_O5_VEC_INLINE
 #if defined(__GNUC__)
 #define F2BP_O5_VEC_INLINE static inline __attribute__((always_inline))
 #else
@@ -1299,6 +1300,7 @@ void f2bp_o5_rhs_batch(long n, const double *restrict z, const double *restrict 
 #endif
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
 #define F2BP_O5_VEC_X86 1
+#endif
 #endif
 
 /* one block: z is NIN x F2BP_O5_RHS_VEC_BLOCK, out is NOUT x F2BP_O5_RHS_VEC_BLOCK (component-major) */
@@ -7242,13 +7244,13 @@ void f2bp_o5_velocities_batch(long n, const double *restrict z, const double *re
 
 /*
  * f2bp_o5_rhs_attitude: ydot = [zdot, R1 hat(Omega1)] for y = [z, R1 (9, row-major)] (30 outputs)
- * evaluates f2bp_o5_rhs and f2bp_o5_velocities first, then operations: 27 (18 mul, 9 sub)
+ * evaluates f2bp_o5_rhs_auto and f2bp_o5_velocities first, then operations: 27 (18 mul, 9 sub)
  */
 void f2bp_o5_rhs_attitude(const double *restrict z, const double *restrict p, double *restrict out)
 {
     double c_rhs[21];
     double c_velocities[9];
-    f2bp_o5_rhs(z, p, c_rhs);
+    f2bp_o5_rhs_auto(z, p, c_rhs);
     f2bp_o5_velocities(z, p, c_velocities);
     const double R1_00 = z[21];
     const double R1_01 = z[22];
@@ -7445,7 +7447,7 @@ static const int f2bp_o5_rhs_variational_cols[324] = {
 
 /*
  * f2bp_o5_rhs_variational: ydot = [zdot, J(z) Phi] for y = [z, Phi (21x21, row-major)], J = jacobian (462 outputs)
- * evaluates f2bp_o5_rhs and f2bp_o5_jacobian first, then the product:
+ * evaluates f2bp_o5_rhs_auto and f2bp_o5_jacobian first, then the product:
  * out[21 + i*21 + j] = sum over the nonzero J[i][k] of J[i][k] * Phi[k][j]
  * (Phi = z + 21, row-major; k ascending; at most 13608 flops, fewer where
  * entries of J vanish at z; a non-finite Phi stays non-finite in the state itself)
@@ -7454,7 +7456,7 @@ void f2bp_o5_rhs_variational(const double *restrict z, const double *restrict p,
 {
     double c_jacobian[441];
     int i, j, q;
-    f2bp_o5_rhs(z, p, out);
+    f2bp_o5_rhs_auto(z, p, out);
     f2bp_o5_jacobian(z, p, c_jacobian);
     for (i = 0; i < 21; ++i) {
         double *restrict row = out + 21 + i * 21;
@@ -7488,13 +7490,13 @@ void f2bp_o5_rhs_variational_batch(long n, const double *restrict z, const doubl
 
 /*
  * f2bp_o5_rhs_tidal: zdot = {z, H} plus the constant-lag tidal torques and their back-reaction, p = [p, k2 (2), lag (2), radius (2), sync_width] (21 outputs)
- * evaluates f2bp_o5_rhs and f2bp_o5_velocities first, then operations: 150 (77 mul, 24 sub, 23 add, 12 pow, 6 div, 4 neg, 2 sin, 2 tanh)
+ * evaluates f2bp_o5_rhs_auto and f2bp_o5_velocities first, then operations: 150 (77 mul, 24 sub, 23 add, 12 pow, 6 div, 4 neg, 2 sin, 2 tanh)
  */
 void f2bp_o5_rhs_tidal(const double *restrict z, const double *restrict p, double *restrict out)
 {
     double c_rhs[21];
     double c_velocities[9];
-    f2bp_o5_rhs(z, p, c_rhs);
+    f2bp_o5_rhs_auto(z, p, c_rhs);
     f2bp_o5_velocities(z, p, c_velocities);
     const double R_00 = z[0];
     const double R_01 = z[1];
@@ -7590,13 +7592,13 @@ void f2bp_o5_rhs_tidal_batch(long n, const double *restrict z, const double *res
 
 /*
  * f2bp_o5_rhs_solar: ydot for y = [z, R1, rb, vb, GMsun] with the Sun's Hill quadrupole (derivation/solar.py) (37 outputs)
- * evaluates f2bp_o5_rhs and f2bp_o5_velocities first, then operations: 411 (242 mul, 110 add, 42 sub, 6 div, 6 neg, 5 pow)
+ * evaluates f2bp_o5_rhs_auto and f2bp_o5_velocities first, then operations: 411 (242 mul, 110 add, 42 sub, 6 div, 6 neg, 5 pow)
  */
 void f2bp_o5_rhs_solar(const double *restrict z, const double *restrict p, double *restrict out)
 {
     double c_rhs[21];
     double c_velocities[9];
-    f2bp_o5_rhs(z, p, c_rhs);
+    f2bp_o5_rhs_auto(z, p, c_rhs);
     f2bp_o5_velocities(z, p, c_velocities);
     const double R_00 = z[0];
     const double R_01 = z[1];
@@ -26113,7 +26115,7 @@ static const int f2bp_o5_rhs_sensitivity_cols[324] = {
 /*
  * f2bp_o5_rhs_sensitivity: ydot = [zdot, J Phi, 0 (1 + k), J S + dzdot/dp[:, sel]] for y = [z, Phi, k, sel (k), S (21 x k)] (at most 991 outputs: with k columns
  * 462 + 1 + k + 21 k are read and written)
- * evaluates f2bp_o5_rhs, f2bp_o5_jacobian and f2bp_o5_dzdot_dp (d zdot / dp, 21 x 131) first, then
+ * evaluates f2bp_o5_rhs_auto, f2bp_o5_jacobian and f2bp_o5_dzdot_dp (d zdot / dp, 21 x 131) first, then
  * dPhi = J Phi and dS = J S + dzdot/dp[:, sel] over the nonzero entries of J
  * (Phi = z + 21, k = z[462], sel = z + 463, S = z + 463 + k, all row-major);
  * k and sel have derivative 0; a k outside 0..24 or an index outside 0..130 gives NaN
@@ -26132,7 +26134,7 @@ void f2bp_o5_rhs_sensitivity(const double *restrict z, const double *restrict p,
         return;
     }
     k = (int)kd;
-    f2bp_o5_rhs(z, p, out);
+    f2bp_o5_rhs_auto(z, p, out);
     f2bp_o5_jacobian(z, p, c_jacobian);
     f2bp_o5_dzdot_dp(z, p, dense);
     out[462] = 0.0;
@@ -26178,4 +26180,1100 @@ void f2bp_o5_rhs_sensitivity_batch(long n, const double *restrict z, const doubl
         f2bp_o5_rhs_sensitivity(z + k * F2BP_O5_RHS_SENSITIVITY_NIN, p,
             out + k * F2BP_O5_RHS_SENSITIVITY_NOUT);
     }
+}
+
+/*
+ * f2bp_o5_rhs_sym: zdot = {z, H} for reflection-symmetric bodies: the entries reflection_zero_params(N) of p are taken as 0 (not read) (21 outputs)
+ * operations: 1690 (944 mul, 559 add, 71 neg, 57 sub, 54 div, 5 pow)
+ */
+void f2bp_o5_rhs_sym(const double *restrict z, const double *restrict p, double *restrict out)
+{
+    const double R_00 = z[0];
+    const double R_01 = z[1];
+    const double R_02 = z[2];
+    const double R_10 = z[3];
+    const double R_11 = z[4];
+    const double R_12 = z[5];
+    const double R_20 = z[6];
+    const double R_21 = z[7];
+    const double R_22 = z[8];
+    const double Pi1_x = z[9];
+    const double Pi1_y = z[10];
+    const double Pi1_z = z[11];
+    const double Pi2_x = z[12];
+    const double Pi2_y = z[13];
+    const double Pi2_z = z[14];
+    const double Gamma_x = z[15];
+    const double Gamma_y = z[16];
+    const double Gamma_z = z[17];
+    const double P_x = z[18];
+    const double P_y = z[19];
+    const double P_z = z[20];
+    const double G = p[0];
+    const double m1 = p[1];
+    const double m2 = p[2];
+    const double I1_00 = p[3];
+    const double I1_11 = p[7];
+    const double I1_22 = p[11];
+    const double I2_00 = p[12];
+    const double I2_11 = p[16];
+    const double I2_22 = p[20];
+    const double K1_00 = p[21];
+    const double K1_11 = p[25];
+    const double K1_22 = p[29];
+    const double K2_00 = p[30];
+    const double K2_11 = p[34];
+    const double K2_22 = p[38];
+    const double T1_400 = p[49];
+    const double T1_220 = p[52];
+    const double T1_202 = p[54];
+    const double T1_040 = p[59];
+    const double T1_022 = p[61];
+    const double T1_004 = p[63];
+    const double T2_400 = p[95];
+    const double T2_220 = p[98];
+    const double T2_202 = p[100];
+    const double T2_040 = p[105];
+    const double T2_022 = p[107];
+    const double T2_004 = p[109];
+    const double rsq = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z;
+    const double rinv = 1.0/sqrt(rsq);
+    const double rinv2 = rinv*rinv;
+    const double x0 = (1.0/4.0)*I1_00;
+    const double x1 = (1.0/4.0)*I1_11;
+    const double x2 = (1.0/4.0)*I1_22;
+    const double t1_2_0_0 = -x0 + x1 + x2;
+    const double x3 = rinv*rinv2;
+    const double dr_1_0_0 = -Gamma_x*x3;
+    const double x4 = 3.0*Gamma_x;
+    const double dr_2_0_0 = -rinv2*(dr_1_0_0*x4 + rinv);
+    const double dr_0_1_0 = -Gamma_y*x3;
+    const double x5 = 2.0*dr_1_0_0;
+    const double dr_1_1_0 = -rinv2*(Gamma_x*dr_0_1_0 + Gamma_y*x5);
+    const double dr_0_0_1 = -Gamma_z*x3;
+    const double dr_1_0_1 = -rinv2*(Gamma_x*dr_0_0_1 + Gamma_z*x5);
+    const double t1_0_2_0 = x0 - x1 + x2;
+    const double x6 = 3.0*Gamma_y;
+    const double dr_0_2_0 = -rinv2*(dr_0_1_0*x6 + rinv);
+    const double x7 = 2.0*dr_0_1_0;
+    const double dr_0_1_1 = -rinv2*(Gamma_y*dr_0_0_1 + Gamma_z*x7);
+    const double t1_0_0_2 = x0 + x1 - x2;
+    const double dr_0_0_2 = -rinv2*(3.0*Gamma_z*dr_0_0_1 + rinv);
+    const double x8 = 5.0*Gamma_x;
+    const double dr_3_0_0 = -rinv2*(4.0*dr_1_0_0 + dr_2_0_0*x8);
+    const double x9 = 2.0*dr_2_0_0;
+    const double dr_2_1_0 = -rinv2*(Gamma_y*x9 + dr_0_1_0 + dr_1_1_0*x4);
+    const double dr_2_0_1 = -rinv2*(Gamma_z*x9 + dr_0_0_1 + dr_1_0_1*x4);
+    const double x10 = 4.0*dr_1_1_0;
+    const double dr_1_2_0 = -rinv2*(Gamma_x*dr_0_2_0 + Gamma_y*x10 + x5);
+    const double x11 = 2.0*dr_1_0_1;
+    const double x12 = 2.0*dr_1_1_0;
+    const double dr_1_1_1 = -rinv2*(Gamma_x*dr_0_1_1 + Gamma_y*x11 + Gamma_z*x12);
+    const double x13 = 4.0*dr_1_0_1;
+    const double dr_1_0_2 = -rinv2*(Gamma_x*dr_0_0_2 + Gamma_z*x13 + x5);
+    const double x14 = 5.0*Gamma_y;
+    const double dr_0_3_0 = -rinv2*(4.0*dr_0_1_0 + dr_0_2_0*x14);
+    const double x15 = 2.0*dr_0_2_0;
+    const double dr_0_2_1 = -rinv2*(Gamma_z*x15 + dr_0_0_1 + dr_0_1_1*x6);
+    const double x16 = 4.0*dr_0_1_1;
+    const double dr_0_1_2 = -rinv2*(Gamma_y*dr_0_0_2 + Gamma_z*x16 + x7);
+    const double dr_0_0_3 = -rinv2*(5.0*Gamma_z*dr_0_0_2 + 4.0*dr_0_0_1);
+    const double t1_4_0_0 = (1.0/24.0)*T1_400;
+    const double x17 = 7.0*Gamma_x;
+    const double dr_4_0_0 = -rinv2*(9.0*dr_2_0_0 + dr_3_0_0*x17);
+    const double x18 = 2.0*dr_3_0_0;
+    const double dr_3_1_0 = -rinv2*(Gamma_y*x18 + dr_2_1_0*x8 + x10);
+    const double dr_3_0_1 = -rinv2*(Gamma_z*x18 + dr_2_0_1*x8 + x13);
+    const double t1_2_2_0 = (1.0/4.0)*T1_220;
+    const double x19 = 4.0*Gamma_y;
+    const double dr_2_2_0 = -rinv2*(dr_0_2_0 + dr_1_2_0*x4 + dr_2_1_0*x19 + x9);
+    const double x20 = 2.0*dr_2_0_1;
+    const double x21 = 2.0*dr_2_1_0;
+    const double dr_2_1_1 = -rinv2*(Gamma_y*x20 + Gamma_z*x21 + dr_0_1_1 + dr_1_1_1*x4);
+    const double t1_2_0_2 = (1.0/4.0)*T1_202;
+    const double x22 = 4.0*Gamma_z;
+    const double dr_2_0_2 = -rinv2*(dr_0_0_2 + dr_1_0_2*x4 + dr_2_0_1*x22 + x9);
+    const double x23 = 6.0*Gamma_y;
+    const double dr_1_3_0 = -rinv2*(Gamma_x*dr_0_3_0 + 6.0*dr_1_1_0 + dr_1_2_0*x23);
+    const double x24 = 4.0*dr_1_1_1;
+    const double x25 = 2.0*dr_1_2_0;
+    const double dr_1_2_1 = -rinv2*(Gamma_x*dr_0_2_1 + Gamma_y*x24 + Gamma_z*x25 + x11);
+    const double x26 = 2.0*dr_1_0_2;
+    const double dr_1_1_2 = -rinv2*(Gamma_x*dr_0_1_2 + Gamma_y*x26 + Gamma_z*x24 + x12);
+    const double x27 = 6.0*Gamma_z;
+    const double dr_1_0_3 = -rinv2*(Gamma_x*dr_0_0_3 + 6.0*dr_1_0_1 + dr_1_0_2*x27);
+    const double t1_0_4_0 = (1.0/24.0)*T1_040;
+    const double x28 = 7.0*Gamma_y;
+    const double dr_0_4_0 = -rinv2*(9.0*dr_0_2_0 + dr_0_3_0*x28);
+    const double x29 = 2.0*dr_0_3_0;
+    const double dr_0_3_1 = -rinv2*(Gamma_z*x29 + dr_0_2_1*x14 + x16);
+    const double t1_0_2_2 = (1.0/4.0)*T1_022;
+    const double dr_0_2_2 = -rinv2*(dr_0_0_2 + dr_0_1_2*x6 + dr_0_2_1*x22 + x15);
+    const double dr_0_1_3 = -rinv2*(Gamma_y*dr_0_0_3 + 6.0*dr_0_1_1 + dr_0_1_2*x27);
+    const double t1_0_0_4 = (1.0/24.0)*T1_004;
+    const double dr_0_0_4 = -rinv2*(7.0*Gamma_z*dr_0_0_3 + 9.0*dr_0_0_2);
+    const double dr_5_0_0 = -rinv2*(9.0*Gamma_x*dr_4_0_0 + 16.0*dr_3_0_0);
+    const double x30 = 2.0*dr_4_0_0;
+    const double dr_4_1_0 = -rinv2*(Gamma_y*x30 + 9.0*dr_2_1_0 + dr_3_1_0*x17);
+    const double dr_4_0_1 = -rinv2*(Gamma_z*x30 + 9.0*dr_2_0_1 + dr_3_0_1*x17);
+    const double dr_3_2_0 = -rinv2*(4.0*dr_1_2_0 + dr_2_2_0*x8 + dr_3_1_0*x19 + x18);
+    const double x31 = 2.0*Gamma_y;
+    const double x32 = 2.0*Gamma_z;
+    const double dr_3_1_1 = -rinv2*(dr_2_1_1*x8 + dr_3_0_1*x31 + dr_3_1_0*x32 + x24);
+    const double dr_3_0_2 = -rinv2*(4.0*dr_1_0_2 + dr_2_0_2*x8 + dr_3_0_1*x22 + x18);
+    const double dr_2_3_0 = -rinv2*(dr_0_3_0 + dr_1_3_0*x4 + 6.0*dr_2_1_0 + dr_2_2_0*x23);
+    const double dr_2_2_1 = -rinv2*(dr_0_2_1 + dr_1_2_1*x4 + dr_2_1_1*x19 + dr_2_2_0*x32 + x20);
+    const double dr_2_1_2 = -rinv2*(dr_0_1_2 + dr_1_1_2*x4 + dr_2_0_2*x31 + dr_2_1_1*x22 + x21);
+    const double dr_2_0_3 = -rinv2*(dr_0_0_3 + dr_1_0_3*x4 + 6.0*dr_2_0_1 + dr_2_0_2*x27);
+    const double dr_1_4_0 = -rinv2*(Gamma_x*dr_0_4_0 + 8.0*Gamma_y*dr_1_3_0 + 12.0*dr_1_2_0);
+    const double x33 = 6.0*dr_1_1_1;
+    const double dr_1_3_1 = -rinv2*(Gamma_x*dr_0_3_1 + dr_1_2_1*x23 + dr_1_3_0*x32 + x33);
+    const double dr_1_2_2 = -rinv2*(Gamma_x*dr_0_2_2 + dr_1_1_2*x19 + dr_1_2_1*x22 + x25 + x26);
+    const double dr_1_1_3 = -rinv2*(Gamma_x*dr_0_1_3 + dr_1_0_3*x31 + dr_1_1_2*x27 + x33);
+    const double x34 = 8.0*Gamma_z;
+    const double dr_1_0_4 = -rinv2*(Gamma_x*dr_0_0_4 + 12.0*dr_1_0_2 + dr_1_0_3*x34);
+    const double dr_0_5_0 = -rinv2*(9.0*Gamma_y*dr_0_4_0 + 16.0*dr_0_3_0);
+    const double dr_0_4_1 = -rinv2*(9.0*dr_0_2_1 + dr_0_3_1*x28 + dr_0_4_0*x32);
+    const double dr_0_3_2 = -rinv2*(4.0*dr_0_1_2 + dr_0_2_2*x14 + dr_0_3_1*x22 + x29);
+    const double dr_0_2_3 = -rinv2*(dr_0_0_3 + dr_0_1_3*x6 + 6.0*dr_0_2_1 + dr_0_2_2*x27);
+    const double dr_0_1_4 = -rinv2*(Gamma_y*dr_0_0_4 + 12.0*dr_0_1_2 + dr_0_1_3*x34);
+    const double dr_0_0_5 = -rinv2*(9.0*Gamma_z*dr_0_0_4 + 16.0*dr_0_0_3);
+    const double x35 = (1.0/2.0)*I2_00;
+    const double x36 = (1.0/2.0)*I2_11;
+    const double x37 = (1.0/2.0)*I2_22;
+    const double x38 = -x35 + x36 + x37;
+    const double mr_1_0_0_1_0_0 = R_00*x38;
+    const double x39 = x35 - x36 + x37;
+    const double mr_1_0_0_0_1_0 = R_01*x39;
+    const double x40 = x35 + x36 - x37;
+    const double mr_1_0_0_0_0_1 = R_02*x40;
+    const double mr_2_0_0_0_0_0 = R_00*mr_1_0_0_1_0_0 + R_01*mr_1_0_0_0_1_0 + R_02*mr_1_0_0_0_0_1;
+    const double ef_2_0_0_0_0_0 = dr_2_0_0*m1 + dr_2_0_2*t1_0_0_2 + dr_2_2_0*t1_0_2_0 + dr_4_0_0*t1_2_0_0;
+    const double mr_0_1_0_1_0_0 = R_10*x38;
+    const double mr_0_1_0_0_1_0 = R_11*x39;
+    const double mr_0_1_0_0_0_1 = R_12*x40;
+    const double mr_1_1_0_0_0_0 = R_00*mr_0_1_0_1_0_0 + R_01*mr_0_1_0_0_1_0 + R_02*mr_0_1_0_0_0_1;
+    const double ef_1_1_0_0_0_0 = dr_1_1_0*m1 + dr_1_1_2*t1_0_0_2 + dr_1_3_0*t1_0_2_0 + dr_3_1_0*t1_2_0_0;
+    const double mr_0_0_1_1_0_0 = R_20*x38;
+    const double mr_0_0_1_0_1_0 = R_21*x39;
+    const double mr_0_0_1_0_0_1 = R_22*x40;
+    const double mr_1_0_1_0_0_0 = R_00*mr_0_0_1_1_0_0 + R_01*mr_0_0_1_0_1_0 + R_02*mr_0_0_1_0_0_1;
+    const double ef_1_0_1_0_0_0 = dr_1_0_1*m1 + dr_1_0_3*t1_0_0_2 + dr_1_2_1*t1_0_2_0 + dr_3_0_1*t1_2_0_0;
+    const double mr_0_2_0_0_0_0 = R_10*mr_0_1_0_1_0_0 + R_11*mr_0_1_0_0_1_0 + R_12*mr_0_1_0_0_0_1;
+    const double ef_0_2_0_0_0_0 = dr_0_2_0*m1 + dr_0_2_2*t1_0_0_2 + dr_0_4_0*t1_0_2_0 + dr_2_2_0*t1_2_0_0;
+    const double mr_0_1_1_0_0_0 = R_10*mr_0_0_1_1_0_0 + R_11*mr_0_0_1_0_1_0 + R_12*mr_0_0_1_0_0_1;
+    const double ef_0_1_1_0_0_0 = dr_0_1_1*m1 + dr_0_1_3*t1_0_0_2 + dr_0_3_1*t1_0_2_0 + dr_2_1_1*t1_2_0_0;
+    const double mr_0_0_2_0_0_0 = R_20*mr_0_0_1_1_0_0 + R_21*mr_0_0_1_0_1_0 + R_22*mr_0_0_1_0_0_1;
+    const double ef_0_0_2_0_0_0 = dr_0_0_2*m1 + dr_0_0_4*t1_0_0_2 + dr_0_2_2*t1_0_2_0 + dr_2_0_2*t1_2_0_0;
+    const double mr_1_0_0_3_0_0 = R_00*T2_400;
+    const double mr_1_0_0_2_1_0 = R_01*T2_220;
+    const double mr_1_0_0_2_0_1 = R_02*T2_202;
+    const double mr_2_0_0_2_0_0 = R_00*mr_1_0_0_3_0_0 + R_01*mr_1_0_0_2_1_0 + R_02*mr_1_0_0_2_0_1;
+    const double mr_1_0_0_1_2_0 = R_00*T2_220;
+    const double mr_2_0_0_1_1_0 = R_00*mr_1_0_0_2_1_0 + R_01*mr_1_0_0_1_2_0;
+    const double mr_1_0_0_1_0_2 = R_00*T2_202;
+    const double mr_2_0_0_1_0_1 = R_00*mr_1_0_0_2_0_1 + R_02*mr_1_0_0_1_0_2;
+    const double mr_3_0_0_1_0_0 = R_00*mr_2_0_0_2_0_0 + R_01*mr_2_0_0_1_1_0 + R_02*mr_2_0_0_1_0_1;
+    const double mr_1_0_0_0_3_0 = R_01*T2_040;
+    const double mr_1_0_0_0_2_1 = R_02*T2_022;
+    const double mr_2_0_0_0_2_0 = R_00*mr_1_0_0_1_2_0 + R_01*mr_1_0_0_0_3_0 + R_02*mr_1_0_0_0_2_1;
+    const double mr_1_0_0_0_1_2 = R_01*T2_022;
+    const double mr_2_0_0_0_1_1 = R_01*mr_1_0_0_0_2_1 + R_02*mr_1_0_0_0_1_2;
+    const double mr_3_0_0_0_1_0 = R_00*mr_2_0_0_1_1_0 + R_01*mr_2_0_0_0_2_0 + R_02*mr_2_0_0_0_1_1;
+    const double mr_1_0_0_0_0_3 = R_02*T2_004;
+    const double mr_2_0_0_0_0_2 = R_00*mr_1_0_0_1_0_2 + R_01*mr_1_0_0_0_1_2 + R_02*mr_1_0_0_0_0_3;
+    const double mr_3_0_0_0_0_1 = R_00*mr_2_0_0_1_0_1 + R_01*mr_2_0_0_0_1_1 + R_02*mr_2_0_0_0_0_2;
+    const double mr_4_0_0_0_0_0 = R_00*mr_3_0_0_1_0_0 + R_01*mr_3_0_0_0_1_0 + R_02*mr_3_0_0_0_0_1;
+    const double ef_4_0_0_0_0_0 = dr_4_0_0*m1;
+    const double mr_0_1_0_3_0_0 = R_10*T2_400;
+    const double mr_0_1_0_2_1_0 = R_11*T2_220;
+    const double mr_0_1_0_2_0_1 = R_12*T2_202;
+    const double mr_1_1_0_2_0_0 = R_00*mr_0_1_0_3_0_0 + R_01*mr_0_1_0_2_1_0 + R_02*mr_0_1_0_2_0_1;
+    const double mr_0_1_0_1_2_0 = R_10*T2_220;
+    const double mr_1_1_0_1_1_0 = R_00*mr_0_1_0_2_1_0 + R_01*mr_0_1_0_1_2_0;
+    const double mr_0_1_0_1_0_2 = R_10*T2_202;
+    const double mr_1_1_0_1_0_1 = R_00*mr_0_1_0_2_0_1 + R_02*mr_0_1_0_1_0_2;
+    const double mr_2_1_0_1_0_0 = R_00*mr_1_1_0_2_0_0 + R_01*mr_1_1_0_1_1_0 + R_02*mr_1_1_0_1_0_1;
+    const double mr_0_1_0_0_3_0 = R_11*T2_040;
+    const double mr_0_1_0_0_2_1 = R_12*T2_022;
+    const double mr_1_1_0_0_2_0 = R_00*mr_0_1_0_1_2_0 + R_01*mr_0_1_0_0_3_0 + R_02*mr_0_1_0_0_2_1;
+    const double mr_0_1_0_0_1_2 = R_11*T2_022;
+    const double mr_1_1_0_0_1_1 = R_01*mr_0_1_0_0_2_1 + R_02*mr_0_1_0_0_1_2;
+    const double mr_2_1_0_0_1_0 = R_00*mr_1_1_0_1_1_0 + R_01*mr_1_1_0_0_2_0 + R_02*mr_1_1_0_0_1_1;
+    const double mr_0_1_0_0_0_3 = R_12*T2_004;
+    const double mr_1_1_0_0_0_2 = R_00*mr_0_1_0_1_0_2 + R_01*mr_0_1_0_0_1_2 + R_02*mr_0_1_0_0_0_3;
+    const double mr_2_1_0_0_0_1 = R_00*mr_1_1_0_1_0_1 + R_01*mr_1_1_0_0_1_1 + R_02*mr_1_1_0_0_0_2;
+    const double mr_3_1_0_0_0_0 = R_00*mr_2_1_0_1_0_0 + R_01*mr_2_1_0_0_1_0 + R_02*mr_2_1_0_0_0_1;
+    const double ef_3_1_0_0_0_0 = dr_3_1_0*m1;
+    const double mr_0_0_1_3_0_0 = R_20*T2_400;
+    const double mr_0_0_1_2_1_0 = R_21*T2_220;
+    const double mr_0_0_1_2_0_1 = R_22*T2_202;
+    const double mr_1_0_1_2_0_0 = R_00*mr_0_0_1_3_0_0 + R_01*mr_0_0_1_2_1_0 + R_02*mr_0_0_1_2_0_1;
+    const double mr_0_0_1_1_2_0 = R_20*T2_220;
+    const double mr_1_0_1_1_1_0 = R_00*mr_0_0_1_2_1_0 + R_01*mr_0_0_1_1_2_0;
+    const double mr_0_0_1_1_0_2 = R_20*T2_202;
+    const double mr_1_0_1_1_0_1 = R_00*mr_0_0_1_2_0_1 + R_02*mr_0_0_1_1_0_2;
+    const double mr_2_0_1_1_0_0 = R_00*mr_1_0_1_2_0_0 + R_01*mr_1_0_1_1_1_0 + R_02*mr_1_0_1_1_0_1;
+    const double mr_0_0_1_0_3_0 = R_21*T2_040;
+    const double mr_0_0_1_0_2_1 = R_22*T2_022;
+    const double mr_1_0_1_0_2_0 = R_00*mr_0_0_1_1_2_0 + R_01*mr_0_0_1_0_3_0 + R_02*mr_0_0_1_0_2_1;
+    const double mr_0_0_1_0_1_2 = R_21*T2_022;
+    const double mr_1_0_1_0_1_1 = R_01*mr_0_0_1_0_2_1 + R_02*mr_0_0_1_0_1_2;
+    const double mr_2_0_1_0_1_0 = R_00*mr_1_0_1_1_1_0 + R_01*mr_1_0_1_0_2_0 + R_02*mr_1_0_1_0_1_1;
+    const double mr_0_0_1_0_0_3 = R_22*T2_004;
+    const double mr_1_0_1_0_0_2 = R_00*mr_0_0_1_1_0_2 + R_01*mr_0_0_1_0_1_2 + R_02*mr_0_0_1_0_0_3;
+    const double mr_2_0_1_0_0_1 = R_00*mr_1_0_1_1_0_1 + R_01*mr_1_0_1_0_1_1 + R_02*mr_1_0_1_0_0_2;
+    const double mr_3_0_1_0_0_0 = R_00*mr_2_0_1_1_0_0 + R_01*mr_2_0_1_0_1_0 + R_02*mr_2_0_1_0_0_1;
+    const double ef_3_0_1_0_0_0 = dr_3_0_1*m1;
+    const double mr_0_2_0_2_0_0 = R_10*mr_0_1_0_3_0_0 + R_11*mr_0_1_0_2_1_0 + R_12*mr_0_1_0_2_0_1;
+    const double mr_0_2_0_1_1_0 = R_10*mr_0_1_0_2_1_0 + R_11*mr_0_1_0_1_2_0;
+    const double mr_0_2_0_1_0_1 = R_10*mr_0_1_0_2_0_1 + R_12*mr_0_1_0_1_0_2;
+    const double mr_1_2_0_1_0_0 = R_00*mr_0_2_0_2_0_0 + R_01*mr_0_2_0_1_1_0 + R_02*mr_0_2_0_1_0_1;
+    const double mr_0_2_0_0_2_0 = R_10*mr_0_1_0_1_2_0 + R_11*mr_0_1_0_0_3_0 + R_12*mr_0_1_0_0_2_1;
+    const double mr_0_2_0_0_1_1 = R_11*mr_0_1_0_0_2_1 + R_12*mr_0_1_0_0_1_2;
+    const double mr_1_2_0_0_1_0 = R_00*mr_0_2_0_1_1_0 + R_01*mr_0_2_0_0_2_0 + R_02*mr_0_2_0_0_1_1;
+    const double mr_0_2_0_0_0_2 = R_10*mr_0_1_0_1_0_2 + R_11*mr_0_1_0_0_1_2 + R_12*mr_0_1_0_0_0_3;
+    const double mr_1_2_0_0_0_1 = R_00*mr_0_2_0_1_0_1 + R_01*mr_0_2_0_0_1_1 + R_02*mr_0_2_0_0_0_2;
+    const double mr_2_2_0_0_0_0 = R_00*mr_1_2_0_1_0_0 + R_01*mr_1_2_0_0_1_0 + R_02*mr_1_2_0_0_0_1;
+    const double ef_2_2_0_0_0_0 = dr_2_2_0*m1;
+    const double mr_0_1_1_2_0_0 = R_10*mr_0_0_1_3_0_0 + R_11*mr_0_0_1_2_1_0 + R_12*mr_0_0_1_2_0_1;
+    const double mr_0_1_1_1_1_0 = R_10*mr_0_0_1_2_1_0 + R_11*mr_0_0_1_1_2_0;
+    const double mr_0_1_1_1_0_1 = R_10*mr_0_0_1_2_0_1 + R_12*mr_0_0_1_1_0_2;
+    const double mr_1_1_1_1_0_0 = R_00*mr_0_1_1_2_0_0 + R_01*mr_0_1_1_1_1_0 + R_02*mr_0_1_1_1_0_1;
+    const double mr_0_1_1_0_2_0 = R_10*mr_0_0_1_1_2_0 + R_11*mr_0_0_1_0_3_0 + R_12*mr_0_0_1_0_2_1;
+    const double mr_0_1_1_0_1_1 = R_11*mr_0_0_1_0_2_1 + R_12*mr_0_0_1_0_1_2;
+    const double mr_1_1_1_0_1_0 = R_00*mr_0_1_1_1_1_0 + R_01*mr_0_1_1_0_2_0 + R_02*mr_0_1_1_0_1_1;
+    const double mr_0_1_1_0_0_2 = R_10*mr_0_0_1_1_0_2 + R_11*mr_0_0_1_0_1_2 + R_12*mr_0_0_1_0_0_3;
+    const double mr_1_1_1_0_0_1 = R_00*mr_0_1_1_1_0_1 + R_01*mr_0_1_1_0_1_1 + R_02*mr_0_1_1_0_0_2;
+    const double mr_2_1_1_0_0_0 = R_00*mr_1_1_1_1_0_0 + R_01*mr_1_1_1_0_1_0 + R_02*mr_1_1_1_0_0_1;
+    const double ef_2_1_1_0_0_0 = dr_2_1_1*m1;
+    const double mr_0_0_2_2_0_0 = R_20*mr_0_0_1_3_0_0 + R_21*mr_0_0_1_2_1_0 + R_22*mr_0_0_1_2_0_1;
+    const double mr_0_0_2_1_1_0 = R_20*mr_0_0_1_2_1_0 + R_21*mr_0_0_1_1_2_0;
+    const double mr_0_0_2_1_0_1 = R_20*mr_0_0_1_2_0_1 + R_22*mr_0_0_1_1_0_2;
+    const double mr_1_0_2_1_0_0 = R_00*mr_0_0_2_2_0_0 + R_01*mr_0_0_2_1_1_0 + R_02*mr_0_0_2_1_0_1;
+    const double mr_0_0_2_0_2_0 = R_20*mr_0_0_1_1_2_0 + R_21*mr_0_0_1_0_3_0 + R_22*mr_0_0_1_0_2_1;
+    const double mr_0_0_2_0_1_1 = R_21*mr_0_0_1_0_2_1 + R_22*mr_0_0_1_0_1_2;
+    const double mr_1_0_2_0_1_0 = R_00*mr_0_0_2_1_1_0 + R_01*mr_0_0_2_0_2_0 + R_02*mr_0_0_2_0_1_1;
+    const double mr_0_0_2_0_0_2 = R_20*mr_0_0_1_1_0_2 + R_21*mr_0_0_1_0_1_2 + R_22*mr_0_0_1_0_0_3;
+    const double mr_1_0_2_0_0_1 = R_00*mr_0_0_2_1_0_1 + R_01*mr_0_0_2_0_1_1 + R_02*mr_0_0_2_0_0_2;
+    const double mr_2_0_2_0_0_0 = R_00*mr_1_0_2_1_0_0 + R_01*mr_1_0_2_0_1_0 + R_02*mr_1_0_2_0_0_1;
+    const double ef_2_0_2_0_0_0 = dr_2_0_2*m1;
+    const double mr_0_3_0_1_0_0 = R_10*mr_0_2_0_2_0_0 + R_11*mr_0_2_0_1_1_0 + R_12*mr_0_2_0_1_0_1;
+    const double mr_0_3_0_0_1_0 = R_10*mr_0_2_0_1_1_0 + R_11*mr_0_2_0_0_2_0 + R_12*mr_0_2_0_0_1_1;
+    const double mr_0_3_0_0_0_1 = R_10*mr_0_2_0_1_0_1 + R_11*mr_0_2_0_0_1_1 + R_12*mr_0_2_0_0_0_2;
+    const double mr_1_3_0_0_0_0 = R_00*mr_0_3_0_1_0_0 + R_01*mr_0_3_0_0_1_0 + R_02*mr_0_3_0_0_0_1;
+    const double ef_1_3_0_0_0_0 = dr_1_3_0*m1;
+    const double mr_0_2_1_1_0_0 = R_10*mr_0_1_1_2_0_0 + R_11*mr_0_1_1_1_1_0 + R_12*mr_0_1_1_1_0_1;
+    const double mr_0_2_1_0_1_0 = R_10*mr_0_1_1_1_1_0 + R_11*mr_0_1_1_0_2_0 + R_12*mr_0_1_1_0_1_1;
+    const double mr_0_2_1_0_0_1 = R_10*mr_0_1_1_1_0_1 + R_11*mr_0_1_1_0_1_1 + R_12*mr_0_1_1_0_0_2;
+    const double mr_1_2_1_0_0_0 = R_00*mr_0_2_1_1_0_0 + R_01*mr_0_2_1_0_1_0 + R_02*mr_0_2_1_0_0_1;
+    const double ef_1_2_1_0_0_0 = dr_1_2_1*m1;
+    const double mr_0_1_2_1_0_0 = R_10*mr_0_0_2_2_0_0 + R_11*mr_0_0_2_1_1_0 + R_12*mr_0_0_2_1_0_1;
+    const double mr_0_1_2_0_1_0 = R_10*mr_0_0_2_1_1_0 + R_11*mr_0_0_2_0_2_0 + R_12*mr_0_0_2_0_1_1;
+    const double mr_0_1_2_0_0_1 = R_10*mr_0_0_2_1_0_1 + R_11*mr_0_0_2_0_1_1 + R_12*mr_0_0_2_0_0_2;
+    const double mr_1_1_2_0_0_0 = R_00*mr_0_1_2_1_0_0 + R_01*mr_0_1_2_0_1_0 + R_02*mr_0_1_2_0_0_1;
+    const double ef_1_1_2_0_0_0 = dr_1_1_2*m1;
+    const double mr_0_0_3_1_0_0 = R_20*mr_0_0_2_2_0_0 + R_21*mr_0_0_2_1_1_0 + R_22*mr_0_0_2_1_0_1;
+    const double mr_0_0_3_0_1_0 = R_20*mr_0_0_2_1_1_0 + R_21*mr_0_0_2_0_2_0 + R_22*mr_0_0_2_0_1_1;
+    const double mr_0_0_3_0_0_1 = R_20*mr_0_0_2_1_0_1 + R_21*mr_0_0_2_0_1_1 + R_22*mr_0_0_2_0_0_2;
+    const double mr_1_0_3_0_0_0 = R_00*mr_0_0_3_1_0_0 + R_01*mr_0_0_3_0_1_0 + R_02*mr_0_0_3_0_0_1;
+    const double ef_1_0_3_0_0_0 = dr_1_0_3*m1;
+    const double mr_0_4_0_0_0_0 = R_10*mr_0_3_0_1_0_0 + R_11*mr_0_3_0_0_1_0 + R_12*mr_0_3_0_0_0_1;
+    const double ef_0_4_0_0_0_0 = dr_0_4_0*m1;
+    const double mr_0_3_1_0_0_0 = R_10*mr_0_2_1_1_0_0 + R_11*mr_0_2_1_0_1_0 + R_12*mr_0_2_1_0_0_1;
+    const double ef_0_3_1_0_0_0 = dr_0_3_1*m1;
+    const double mr_0_2_2_0_0_0 = R_10*mr_0_1_2_1_0_0 + R_11*mr_0_1_2_0_1_0 + R_12*mr_0_1_2_0_0_1;
+    const double ef_0_2_2_0_0_0 = dr_0_2_2*m1;
+    const double mr_0_1_3_0_0_0 = R_10*mr_0_0_3_1_0_0 + R_11*mr_0_0_3_0_1_0 + R_12*mr_0_0_3_0_0_1;
+    const double ef_0_1_3_0_0_0 = dr_0_1_3*m1;
+    const double mr_0_0_4_0_0_0 = R_20*mr_0_0_3_1_0_0 + R_21*mr_0_0_3_0_1_0 + R_22*mr_0_0_3_0_0_1;
+    const double ef_0_0_4_0_0_0 = dr_0_0_4*m1;
+    const double x41 = (1.0/6.0)*ef_1_0_3_0_0_0;
+    const double x42 = (1.0/2.0)*ef_1_1_2_0_0_0;
+    const double x43 = (1.0/2.0)*ef_1_2_1_0_0_0;
+    const double x44 = (1.0/6.0)*ef_1_3_0_0_0_0;
+    const double x45 = (1.0/2.0)*ef_2_0_2_0_0_0;
+    const double x46 = (1.0/2.0)*ef_2_2_0_0_0_0;
+    const double x47 = (1.0/2.0)*ef_3_0_1_0_0_0;
+    const double x48 = (1.0/2.0)*ef_3_1_0_0_0_0;
+    const double x49 = (1.0/6.0)*ef_4_0_0_0_0_0;
+    const double Vz_0 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_1_0_0 + ef_1_1_0_0_0_0*mr_0_1_0_1_0_0 + ef_2_0_0_0_0_0*mr_1_0_0_1_0_0 + ef_2_1_1_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_3_1_0_0*x41 + mr_0_1_2_1_0_0*x42 + mr_0_2_1_1_0_0*x43 + mr_0_3_0_1_0_0*x44 + mr_1_0_2_1_0_0*x45 + mr_1_2_0_1_0_0*x46 + mr_2_0_1_1_0_0*x47 + mr_2_1_0_1_0_0*x48 + mr_3_0_0_1_0_0*x49);
+    const double Vz_1 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_1_0 + ef_1_1_0_0_0_0*mr_0_1_0_0_1_0 + ef_2_0_0_0_0_0*mr_1_0_0_0_1_0 + ef_2_1_1_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_3_0_1_0*x41 + mr_0_1_2_0_1_0*x42 + mr_0_2_1_0_1_0*x43 + mr_0_3_0_0_1_0*x44 + mr_1_0_2_0_1_0*x45 + mr_1_2_0_0_1_0*x46 + mr_2_0_1_0_1_0*x47 + mr_2_1_0_0_1_0*x48 + mr_3_0_0_0_1_0*x49);
+    const double Vz_2 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_0_1 + ef_1_1_0_0_0_0*mr_0_1_0_0_0_1 + ef_2_0_0_0_0_0*mr_1_0_0_0_0_1 + ef_2_1_1_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_3_0_0_1*x41 + mr_0_1_2_0_0_1*x42 + mr_0_2_1_0_0_1*x43 + mr_0_3_0_0_0_1*x44 + mr_1_0_2_0_0_1*x45 + mr_1_2_0_0_0_1*x46 + mr_2_0_1_0_0_1*x47 + mr_2_1_0_0_0_1*x48 + mr_3_0_0_0_0_1*x49);
+    const double x50 = (1.0/6.0)*ef_0_1_3_0_0_0;
+    const double x51 = (1.0/2.0)*ef_0_2_2_0_0_0;
+    const double x52 = (1.0/2.0)*ef_0_3_1_0_0_0;
+    const double x53 = (1.0/6.0)*ef_0_4_0_0_0_0;
+    const double x54 = (1.0/2.0)*ef_1_3_0_0_0_0;
+    const double x55 = (1.0/2.0)*ef_2_1_1_0_0_0;
+    const double x56 = (1.0/6.0)*ef_3_1_0_0_0_0;
+    const double Vz_3 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_1_0_0 + ef_0_2_0_0_0_0*mr_0_1_0_1_0_0 + ef_1_1_0_0_0_0*mr_1_0_0_1_0_0 + ef_1_2_1_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_3_1_0_0*x50 + mr_0_1_2_1_0_0*x51 + mr_0_2_1_1_0_0*x52 + mr_0_3_0_1_0_0*x53 + mr_1_0_2_1_0_0*x42 + mr_1_2_0_1_0_0*x54 + mr_2_0_1_1_0_0*x55 + mr_2_1_0_1_0_0*x46 + mr_3_0_0_1_0_0*x56);
+    const double Vz_4 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_1_0 + ef_0_2_0_0_0_0*mr_0_1_0_0_1_0 + ef_1_1_0_0_0_0*mr_1_0_0_0_1_0 + ef_1_2_1_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_3_0_1_0*x50 + mr_0_1_2_0_1_0*x51 + mr_0_2_1_0_1_0*x52 + mr_0_3_0_0_1_0*x53 + mr_1_0_2_0_1_0*x42 + mr_1_2_0_0_1_0*x54 + mr_2_0_1_0_1_0*x55 + mr_2_1_0_0_1_0*x46 + mr_3_0_0_0_1_0*x56);
+    const double Vz_5 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_0_1 + ef_0_2_0_0_0_0*mr_0_1_0_0_0_1 + ef_1_1_0_0_0_0*mr_1_0_0_0_0_1 + ef_1_2_1_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_3_0_0_1*x50 + mr_0_1_2_0_0_1*x51 + mr_0_2_1_0_0_1*x52 + mr_0_3_0_0_0_1*x53 + mr_1_0_2_0_0_1*x42 + mr_1_2_0_0_0_1*x54 + mr_2_0_1_0_0_1*x55 + mr_2_1_0_0_0_1*x46 + mr_3_0_0_0_0_1*x56);
+    const double x57 = (1.0/6.0)*ef_0_0_4_0_0_0;
+    const double x58 = (1.0/2.0)*ef_0_1_3_0_0_0;
+    const double x59 = (1.0/6.0)*ef_0_3_1_0_0_0;
+    const double x60 = (1.0/2.0)*ef_1_0_3_0_0_0;
+    const double x61 = (1.0/6.0)*ef_3_0_1_0_0_0;
+    const double Vz_6 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_1_0_0 + ef_0_1_1_0_0_0*mr_0_1_0_1_0_0 + ef_1_0_1_0_0_0*mr_1_0_0_1_0_0 + ef_1_1_2_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_3_1_0_0*x57 + mr_0_1_2_1_0_0*x58 + mr_0_2_1_1_0_0*x51 + mr_0_3_0_1_0_0*x59 + mr_1_0_2_1_0_0*x60 + mr_1_2_0_1_0_0*x43 + mr_2_0_1_1_0_0*x45 + mr_2_1_0_1_0_0*x55 + mr_3_0_0_1_0_0*x61);
+    const double Vz_7 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_1_0 + ef_0_1_1_0_0_0*mr_0_1_0_0_1_0 + ef_1_0_1_0_0_0*mr_1_0_0_0_1_0 + ef_1_1_2_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_3_0_1_0*x57 + mr_0_1_2_0_1_0*x58 + mr_0_2_1_0_1_0*x51 + mr_0_3_0_0_1_0*x59 + mr_1_0_2_0_1_0*x60 + mr_1_2_0_0_1_0*x43 + mr_2_0_1_0_1_0*x45 + mr_2_1_0_0_1_0*x55 + mr_3_0_0_0_1_0*x61);
+    const double Vz_8 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_0_1 + ef_0_1_1_0_0_0*mr_0_1_0_0_0_1 + ef_1_0_1_0_0_0*mr_1_0_0_0_0_1 + ef_1_1_2_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_3_0_0_1*x57 + mr_0_1_2_0_0_1*x58 + mr_0_2_1_0_0_1*x51 + mr_0_3_0_0_0_1*x59 + mr_1_0_2_0_0_1*x60 + mr_1_2_0_0_0_1*x43 + mr_2_0_1_0_0_1*x45 + mr_2_1_0_0_0_1*x55 + mr_3_0_0_0_0_1*x61);
+    const double ef_0_0_0_1_0_0 = dr_1_0_0*m1 + dr_1_0_2*t1_0_0_2 + dr_1_0_4*t1_0_0_4 + dr_1_2_0*t1_0_2_0 + dr_1_2_2*t1_0_2_2 + dr_1_4_0*t1_0_4_0 + dr_3_0_0*t1_2_0_0 + dr_3_0_2*t1_2_0_2 + dr_3_2_0*t1_2_2_0 + dr_5_0_0*t1_4_0_0;
+    const double ef_2_0_0_1_0_0 = dr_3_0_0*m1 + dr_3_0_2*t1_0_0_2 + dr_3_2_0*t1_0_2_0 + dr_5_0_0*t1_2_0_0;
+    const double x62 = dr_2_1_0*m1 + dr_2_1_2*t1_0_0_2 + dr_2_3_0*t1_0_2_0 + dr_4_1_0*t1_2_0_0;
+    const double ef_1_1_0_1_0_0 = x62;
+    const double x63 = dr_2_0_1*m1 + dr_2_0_3*t1_0_0_2 + dr_2_2_1*t1_0_2_0 + dr_4_0_1*t1_2_0_0;
+    const double ef_1_0_1_1_0_0 = x63;
+    const double x64 = dr_1_2_0*m1 + dr_1_2_2*t1_0_0_2 + dr_1_4_0*t1_0_2_0 + dr_3_2_0*t1_2_0_0;
+    const double ef_0_2_0_1_0_0 = x64;
+    const double x65 = dr_1_1_1*m1 + dr_1_1_3*t1_0_0_2 + dr_1_3_1*t1_0_2_0 + dr_3_1_1*t1_2_0_0;
+    const double ef_0_1_1_1_0_0 = x65;
+    const double x66 = dr_1_0_2*m1 + dr_1_0_4*t1_0_0_2 + dr_1_2_2*t1_0_2_0 + dr_3_0_2*t1_2_0_0;
+    const double ef_0_0_2_1_0_0 = x66;
+    const double ef_4_0_0_1_0_0 = dr_5_0_0*m1;
+    const double x67 = dr_4_1_0*m1;
+    const double ef_3_1_0_1_0_0 = x67;
+    const double x68 = dr_4_0_1*m1;
+    const double ef_3_0_1_1_0_0 = x68;
+    const double x69 = dr_3_2_0*m1;
+    const double ef_2_2_0_1_0_0 = x69;
+    const double x70 = dr_3_1_1*m1;
+    const double ef_2_1_1_1_0_0 = x70;
+    const double x71 = dr_3_0_2*m1;
+    const double ef_2_0_2_1_0_0 = x71;
+    const double x72 = dr_2_3_0*m1;
+    const double ef_1_3_0_1_0_0 = x72;
+    const double x73 = dr_2_2_1*m1;
+    const double ef_1_2_1_1_0_0 = x73;
+    const double x74 = dr_2_1_2*m1;
+    const double ef_1_1_2_1_0_0 = x74;
+    const double x75 = dr_2_0_3*m1;
+    const double ef_1_0_3_1_0_0 = x75;
+    const double x76 = dr_1_4_0*m1;
+    const double ef_0_4_0_1_0_0 = x76;
+    const double x77 = dr_1_3_1*m1;
+    const double ef_0_3_1_1_0_0 = x77;
+    const double x78 = dr_1_2_2*m1;
+    const double ef_0_2_2_1_0_0 = x78;
+    const double x79 = dr_1_1_3*m1;
+    const double ef_0_1_3_1_0_0 = x79;
+    const double x80 = dr_1_0_4*m1;
+    const double ef_0_0_4_1_0_0 = x80;
+    const double x81 = (1.0/2.0)*mr_0_0_2_0_0_0;
+    const double x82 = (1.0/24.0)*mr_0_0_4_0_0_0;
+    const double x83 = (1.0/6.0)*mr_0_1_3_0_0_0;
+    const double x84 = (1.0/2.0)*mr_0_2_0_0_0_0;
+    const double x85 = (1.0/4.0)*mr_0_2_2_0_0_0;
+    const double x86 = (1.0/6.0)*mr_0_3_1_0_0_0;
+    const double x87 = (1.0/24.0)*mr_0_4_0_0_0_0;
+    const double x88 = (1.0/6.0)*mr_1_0_3_0_0_0;
+    const double x89 = (1.0/2.0)*mr_1_1_2_0_0_0;
+    const double x90 = (1.0/2.0)*mr_1_2_1_0_0_0;
+    const double x91 = (1.0/6.0)*mr_1_3_0_0_0_0;
+    const double x92 = (1.0/2.0)*mr_2_0_0_0_0_0;
+    const double x93 = (1.0/4.0)*mr_2_0_2_0_0_0;
+    const double x94 = (1.0/2.0)*mr_2_1_1_0_0_0;
+    const double x95 = (1.0/4.0)*mr_2_2_0_0_0_0;
+    const double x96 = (1.0/6.0)*mr_3_0_1_0_0_0;
+    const double x97 = (1.0/6.0)*mr_3_1_0_0_0_0;
+    const double x98 = (1.0/24.0)*mr_4_0_0_0_0_0;
+    const double Vz_15 = -G*(ef_0_0_0_1_0_0*m2 + ef_0_0_2_1_0_0*x81 + ef_0_0_4_1_0_0*x82 + ef_0_1_1_1_0_0*mr_0_1_1_0_0_0 + ef_0_1_3_1_0_0*x83 + ef_0_2_0_1_0_0*x84 + ef_0_2_2_1_0_0*x85 + ef_0_3_1_1_0_0*x86 + ef_0_4_0_1_0_0*x87 + ef_1_0_1_1_0_0*mr_1_0_1_0_0_0 + ef_1_0_3_1_0_0*x88 + ef_1_1_0_1_0_0*mr_1_1_0_0_0_0 + ef_1_1_2_1_0_0*x89 + ef_1_2_1_1_0_0*x90 + ef_1_3_0_1_0_0*x91 + ef_2_0_0_1_0_0*x92 + ef_2_0_2_1_0_0*x93 + ef_2_1_1_1_0_0*x94 + ef_2_2_0_1_0_0*x95 + ef_3_0_1_1_0_0*x96 + ef_3_1_0_1_0_0*x97 + ef_4_0_0_1_0_0*x98);
+    const double ef_0_0_0_0_1_0 = dr_0_1_0*m1 + dr_0_1_2*t1_0_0_2 + dr_0_1_4*t1_0_0_4 + dr_0_3_0*t1_0_2_0 + dr_0_3_2*t1_0_2_2 + dr_0_5_0*t1_0_4_0 + dr_2_1_0*t1_2_0_0 + dr_2_1_2*t1_2_0_2 + dr_2_3_0*t1_2_2_0 + dr_4_1_0*t1_4_0_0;
+    const double ef_2_0_0_0_1_0 = x62;
+    const double ef_1_1_0_0_1_0 = x64;
+    const double ef_1_0_1_0_1_0 = x65;
+    const double ef_0_2_0_0_1_0 = dr_0_3_0*m1 + dr_0_3_2*t1_0_0_2 + dr_0_5_0*t1_0_2_0 + dr_2_3_0*t1_2_0_0;
+    const double x99 = dr_0_2_1*m1 + dr_0_2_3*t1_0_0_2 + dr_0_4_1*t1_0_2_0 + dr_2_2_1*t1_2_0_0;
+    const double ef_0_1_1_0_1_0 = x99;
+    const double x100 = dr_0_1_2*m1 + dr_0_1_4*t1_0_0_2 + dr_0_3_2*t1_0_2_0 + dr_2_1_2*t1_2_0_0;
+    const double ef_0_0_2_0_1_0 = x100;
+    const double ef_4_0_0_0_1_0 = x67;
+    const double ef_3_1_0_0_1_0 = x69;
+    const double ef_3_0_1_0_1_0 = x70;
+    const double ef_2_2_0_0_1_0 = x72;
+    const double ef_2_1_1_0_1_0 = x73;
+    const double ef_2_0_2_0_1_0 = x74;
+    const double ef_1_3_0_0_1_0 = x76;
+    const double ef_1_2_1_0_1_0 = x77;
+    const double ef_1_1_2_0_1_0 = x78;
+    const double ef_1_0_3_0_1_0 = x79;
+    const double ef_0_4_0_0_1_0 = dr_0_5_0*m1;
+    const double x101 = dr_0_4_1*m1;
+    const double ef_0_3_1_0_1_0 = x101;
+    const double x102 = dr_0_3_2*m1;
+    const double ef_0_2_2_0_1_0 = x102;
+    const double x103 = dr_0_2_3*m1;
+    const double ef_0_1_3_0_1_0 = x103;
+    const double x104 = dr_0_1_4*m1;
+    const double ef_0_0_4_0_1_0 = x104;
+    const double Vz_16 = -G*(ef_0_0_0_0_1_0*m2 + ef_0_0_2_0_1_0*x81 + ef_0_0_4_0_1_0*x82 + ef_0_1_1_0_1_0*mr_0_1_1_0_0_0 + ef_0_1_3_0_1_0*x83 + ef_0_2_0_0_1_0*x84 + ef_0_2_2_0_1_0*x85 + ef_0_3_1_0_1_0*x86 + ef_0_4_0_0_1_0*x87 + ef_1_0_1_0_1_0*mr_1_0_1_0_0_0 + ef_1_0_3_0_1_0*x88 + ef_1_1_0_0_1_0*mr_1_1_0_0_0_0 + ef_1_1_2_0_1_0*x89 + ef_1_2_1_0_1_0*x90 + ef_1_3_0_0_1_0*x91 + ef_2_0_0_0_1_0*x92 + ef_2_0_2_0_1_0*x93 + ef_2_1_1_0_1_0*x94 + ef_2_2_0_0_1_0*x95 + ef_3_0_1_0_1_0*x96 + ef_3_1_0_0_1_0*x97 + ef_4_0_0_0_1_0*x98);
+    const double ef_0_0_0_0_0_1 = dr_0_0_1*m1 + dr_0_0_3*t1_0_0_2 + dr_0_0_5*t1_0_0_4 + dr_0_2_1*t1_0_2_0 + dr_0_2_3*t1_0_2_2 + dr_0_4_1*t1_0_4_0 + dr_2_0_1*t1_2_0_0 + dr_2_0_3*t1_2_0_2 + dr_2_2_1*t1_2_2_0 + dr_4_0_1*t1_4_0_0;
+    const double ef_2_0_0_0_0_1 = x63;
+    const double ef_1_1_0_0_0_1 = x65;
+    const double ef_1_0_1_0_0_1 = x66;
+    const double ef_0_2_0_0_0_1 = x99;
+    const double ef_0_1_1_0_0_1 = x100;
+    const double ef_0_0_2_0_0_1 = dr_0_0_3*m1 + dr_0_0_5*t1_0_0_2 + dr_0_2_3*t1_0_2_0 + dr_2_0_3*t1_2_0_0;
+    const double ef_4_0_0_0_0_1 = x68;
+    const double ef_3_1_0_0_0_1 = x70;
+    const double ef_3_0_1_0_0_1 = x71;
+    const double ef_2_2_0_0_0_1 = x73;
+    const double ef_2_1_1_0_0_1 = x74;
+    const double ef_2_0_2_0_0_1 = x75;
+    const double ef_1_3_0_0_0_1 = x77;
+    const double ef_1_2_1_0_0_1 = x78;
+    const double ef_1_1_2_0_0_1 = x79;
+    const double ef_1_0_3_0_0_1 = x80;
+    const double ef_0_4_0_0_0_1 = x101;
+    const double ef_0_3_1_0_0_1 = x102;
+    const double ef_0_2_2_0_0_1 = x103;
+    const double ef_0_1_3_0_0_1 = x104;
+    const double ef_0_0_4_0_0_1 = dr_0_0_5*m1;
+    const double Vz_17 = -G*(ef_0_0_0_0_0_1*m2 + ef_0_0_2_0_0_1*x81 + ef_0_0_4_0_0_1*x82 + ef_0_1_1_0_0_1*mr_0_1_1_0_0_0 + ef_0_1_3_0_0_1*x83 + ef_0_2_0_0_0_1*x84 + ef_0_2_2_0_0_1*x85 + ef_0_3_1_0_0_1*x86 + ef_0_4_0_0_0_1*x87 + ef_1_0_1_0_0_1*mr_1_0_1_0_0_0 + ef_1_0_3_0_0_1*x88 + ef_1_1_0_0_0_1*mr_1_1_0_0_0_0 + ef_1_1_2_0_0_1*x89 + ef_1_2_1_0_0_1*x90 + ef_1_3_0_0_0_1*x91 + ef_2_0_0_0_0_1*x92 + ef_2_0_2_0_0_1*x93 + ef_2_1_1_0_0_1*x94 + ef_2_2_0_0_0_1*x95 + ef_3_0_1_0_0_1*x96 + ef_3_1_0_0_0_1*x97 + ef_4_0_0_0_0_1*x98);
+    const double Hz_9 = -Gamma_y*K1_00*P_z + Gamma_z*K1_00*P_y + K1_00*Pi1_x;
+    const double Hz_10 = Gamma_x*K1_11*P_z - Gamma_z*K1_11*P_x + K1_11*Pi1_y;
+    const double Hz_11 = -Gamma_x*K1_22*P_y + Gamma_y*K1_22*P_x + K1_22*Pi1_z;
+    const double Hz_12 = K2_00*Pi2_x;
+    const double Hz_13 = K2_11*Pi2_y;
+    const double Hz_14 = K2_22*Pi2_z;
+    const double Hz_15 = Hz_10*P_z - Hz_11*P_y + Vz_15;
+    const double Hz_16 = Hz_11*P_x - Hz_9*P_z + Vz_16;
+    const double Hz_17 = -Hz_10*P_x + Hz_9*P_y + Vz_17;
+    const double x105 = 1.0/m1;
+    const double x106 = 1.0/m2;
+    const double Hz_18 = Gamma_y*Hz_11 - Gamma_z*Hz_10 + P_x*x105 + P_x*x106;
+    const double Hz_19 = -Gamma_x*Hz_11 + Gamma_z*Hz_9 + P_y*x105 + P_y*x106;
+    const double Hz_20 = Gamma_x*Hz_10 - Gamma_y*Hz_9 + P_z*x105 + P_z*x106;
+    out[0] = -Hz_10*R_20 + Hz_11*R_10 - Hz_13*R_02 + Hz_14*R_01;
+    out[1] = -Hz_10*R_21 + Hz_11*R_11 + Hz_12*R_02 - Hz_14*R_00;
+    out[2] = -Hz_10*R_22 + Hz_11*R_12 - Hz_12*R_01 + Hz_13*R_00;
+    out[3] = -Hz_11*R_00 - Hz_13*R_12 + Hz_14*R_11 + Hz_9*R_20;
+    out[4] = -Hz_11*R_01 + Hz_12*R_12 - Hz_14*R_10 + Hz_9*R_21;
+    out[5] = -Hz_11*R_02 - Hz_12*R_11 + Hz_13*R_10 + Hz_9*R_22;
+    out[6] = Hz_10*R_00 - Hz_13*R_22 + Hz_14*R_21 - Hz_9*R_10;
+    out[7] = Hz_10*R_01 + Hz_12*R_22 - Hz_14*R_20 - Hz_9*R_11;
+    out[8] = Hz_10*R_02 - Hz_12*R_21 + Hz_13*R_20 - Hz_9*R_12;
+    out[9] = -Hz_10*Pi1_z + Hz_11*Pi1_y + R_10*Vz_6 + R_11*Vz_7 + R_12*Vz_8 - R_20*Vz_3 - R_21*Vz_4 - R_22*Vz_5;
+    out[10] = -Hz_11*Pi1_x + Hz_9*Pi1_z - R_00*Vz_6 - R_01*Vz_7 - R_02*Vz_8 + R_20*Vz_0 + R_21*Vz_1 + R_22*Vz_2;
+    out[11] = Hz_10*Pi1_x - Hz_9*Pi1_y + R_00*Vz_3 + R_01*Vz_4 + R_02*Vz_5 - R_10*Vz_0 - R_11*Vz_1 - R_12*Vz_2;
+    out[12] = -Hz_13*Pi2_z + Hz_14*Pi2_y + R_01*Vz_2 - R_02*Vz_1 + R_11*Vz_5 - R_12*Vz_4 + R_21*Vz_8 - R_22*Vz_7;
+    out[13] = Hz_12*Pi2_z - Hz_14*Pi2_x - R_00*Vz_2 + R_02*Vz_0 - R_10*Vz_5 + R_12*Vz_3 - R_20*Vz_8 + R_22*Vz_6;
+    out[14] = -Hz_12*Pi2_y + Hz_13*Pi2_x + R_00*Vz_1 - R_01*Vz_0 + R_10*Vz_4 - R_11*Vz_3 + R_20*Vz_7 - R_21*Vz_6;
+    out[15] = Hz_18;
+    out[16] = Hz_19;
+    out[17] = Hz_20;
+    out[18] = -Hz_15;
+    out[19] = -Hz_16;
+    out[20] = -Hz_17;
+}
+
+/* f2bp_o5_rhs_sym for n states: n times the operations of f2bp_o5_rhs_sym */
+void f2bp_o5_rhs_sym_batch(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    long k;
+    for (k = 0; k < n; ++k) {
+        f2bp_o5_rhs_sym(z + k * F2BP_O5_RHS_SYM_NIN, p,
+            out + k * F2BP_O5_RHS_SYM_NOUT);
+    }
+}
+
+/*
+ * f2bp_o5_rhs_sym_vec: f2bp_o5_rhs_sym for n states (n x NIN in, n x NOUT out, row-major, as
+ * f2bp_o5_rhs_sym_batch), vectorised across states (structure of arrays).
+ * Blocks of F2BP_O5_RHS_VEC_BLOCK states are transposed into component-major arrays on the stack, the
+ * program of f2bp_o5_rhs_sym runs over the block in a loop the compiler vectorises (every lane
+ * does the operations of f2bp_o5_rhs_sym in the same order: the results are those of
+ * f2bp_o5_rhs_sym bit for bit; no contraction to fused multiply-adds, none is available to the
+ * AVX2 instance), and the outputs are transposed back; a partial last block is padded with
+ * copies of one of its states. sqrt vectorises only when math functions need not set errno
+ * (-fno-math-errno; without it the loop stays scalar, with the same results).
+ * f2bp_o5_rhs_sym_vec calls the AVX2 instance when the CPU has AVX2 (GCC and Clang on x86),
+ * else f2bp_o5_rhs_sym_vec_baseline (the instruction set of the compiler flags);
+ * f2bp_o5_rhs_sym_vec_isa() says which: 2 for AVX2, 0 for the baseline.
+ */
+#ifndef F2BP_O5_VEC_INLINE
+#if defined(__GNUC__)
+#define F2BP_O5_VEC_INLINE static inline __attribute__((always_inline))
+#else
+#define F2BP_O5_VEC_INLINE static
+#endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define F2BP_O5_VEC_X86 1
+#endif
+#endif
+
+/* one block: z is NIN x F2BP_O5_RHS_VEC_BLOCK, out is NOUT x F2BP_O5_RHS_VEC_BLOCK (component-major) */
+F2BP_O5_VEC_INLINE void f2bp_o5_rhs_sym_vec_block(const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    int k;
+    const double G = p[0];
+    const double m1 = p[1];
+    const double m2 = p[2];
+    const double I1_00 = p[3];
+    const double I1_11 = p[7];
+    const double I1_22 = p[11];
+    const double I2_00 = p[12];
+    const double I2_11 = p[16];
+    const double I2_22 = p[20];
+    const double K1_00 = p[21];
+    const double K1_11 = p[25];
+    const double K1_22 = p[29];
+    const double K2_00 = p[30];
+    const double K2_11 = p[34];
+    const double K2_22 = p[38];
+    const double T1_400 = p[49];
+    const double T1_220 = p[52];
+    const double T1_202 = p[54];
+    const double T1_040 = p[59];
+    const double T1_022 = p[61];
+    const double T1_004 = p[63];
+    const double T2_400 = p[95];
+    const double T2_220 = p[98];
+    const double T2_202 = p[100];
+    const double T2_040 = p[105];
+    const double T2_022 = p[107];
+    const double T2_004 = p[109];
+    for (k = 0; k < F2BP_O5_RHS_VEC_BLOCK; ++k) {
+        const double R_00 = z[0 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_01 = z[1 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_02 = z[2 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_10 = z[3 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_11 = z[4 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_12 = z[5 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_20 = z[6 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_21 = z[7 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double R_22 = z[8 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Pi1_x = z[9 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Pi1_y = z[10 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Pi1_z = z[11 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Pi2_x = z[12 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Pi2_y = z[13 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Pi2_z = z[14 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Gamma_x = z[15 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Gamma_y = z[16 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double Gamma_z = z[17 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double P_x = z[18 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double P_y = z[19 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double P_z = z[20 * F2BP_O5_RHS_VEC_BLOCK + k];
+        const double rsq = Gamma_x*Gamma_x + Gamma_y*Gamma_y + Gamma_z*Gamma_z;
+        const double rinv = 1.0/sqrt(rsq);
+        const double rinv2 = rinv*rinv;
+        const double x0 = (1.0/4.0)*I1_00;
+        const double x1 = (1.0/4.0)*I1_11;
+        const double x2 = (1.0/4.0)*I1_22;
+        const double t1_2_0_0 = -x0 + x1 + x2;
+        const double x3 = rinv*rinv2;
+        const double dr_1_0_0 = -Gamma_x*x3;
+        const double x4 = 3.0*Gamma_x;
+        const double dr_2_0_0 = -rinv2*(dr_1_0_0*x4 + rinv);
+        const double dr_0_1_0 = -Gamma_y*x3;
+        const double x5 = 2.0*dr_1_0_0;
+        const double dr_1_1_0 = -rinv2*(Gamma_x*dr_0_1_0 + Gamma_y*x5);
+        const double dr_0_0_1 = -Gamma_z*x3;
+        const double dr_1_0_1 = -rinv2*(Gamma_x*dr_0_0_1 + Gamma_z*x5);
+        const double t1_0_2_0 = x0 - x1 + x2;
+        const double x6 = 3.0*Gamma_y;
+        const double dr_0_2_0 = -rinv2*(dr_0_1_0*x6 + rinv);
+        const double x7 = 2.0*dr_0_1_0;
+        const double dr_0_1_1 = -rinv2*(Gamma_y*dr_0_0_1 + Gamma_z*x7);
+        const double t1_0_0_2 = x0 + x1 - x2;
+        const double dr_0_0_2 = -rinv2*(3.0*Gamma_z*dr_0_0_1 + rinv);
+        const double x8 = 5.0*Gamma_x;
+        const double dr_3_0_0 = -rinv2*(4.0*dr_1_0_0 + dr_2_0_0*x8);
+        const double x9 = 2.0*dr_2_0_0;
+        const double dr_2_1_0 = -rinv2*(Gamma_y*x9 + dr_0_1_0 + dr_1_1_0*x4);
+        const double dr_2_0_1 = -rinv2*(Gamma_z*x9 + dr_0_0_1 + dr_1_0_1*x4);
+        const double x10 = 4.0*dr_1_1_0;
+        const double dr_1_2_0 = -rinv2*(Gamma_x*dr_0_2_0 + Gamma_y*x10 + x5);
+        const double x11 = 2.0*dr_1_0_1;
+        const double x12 = 2.0*dr_1_1_0;
+        const double dr_1_1_1 = -rinv2*(Gamma_x*dr_0_1_1 + Gamma_y*x11 + Gamma_z*x12);
+        const double x13 = 4.0*dr_1_0_1;
+        const double dr_1_0_2 = -rinv2*(Gamma_x*dr_0_0_2 + Gamma_z*x13 + x5);
+        const double x14 = 5.0*Gamma_y;
+        const double dr_0_3_0 = -rinv2*(4.0*dr_0_1_0 + dr_0_2_0*x14);
+        const double x15 = 2.0*dr_0_2_0;
+        const double dr_0_2_1 = -rinv2*(Gamma_z*x15 + dr_0_0_1 + dr_0_1_1*x6);
+        const double x16 = 4.0*dr_0_1_1;
+        const double dr_0_1_2 = -rinv2*(Gamma_y*dr_0_0_2 + Gamma_z*x16 + x7);
+        const double dr_0_0_3 = -rinv2*(5.0*Gamma_z*dr_0_0_2 + 4.0*dr_0_0_1);
+        const double t1_4_0_0 = (1.0/24.0)*T1_400;
+        const double x17 = 7.0*Gamma_x;
+        const double dr_4_0_0 = -rinv2*(9.0*dr_2_0_0 + dr_3_0_0*x17);
+        const double x18 = 2.0*dr_3_0_0;
+        const double dr_3_1_0 = -rinv2*(Gamma_y*x18 + dr_2_1_0*x8 + x10);
+        const double dr_3_0_1 = -rinv2*(Gamma_z*x18 + dr_2_0_1*x8 + x13);
+        const double t1_2_2_0 = (1.0/4.0)*T1_220;
+        const double x19 = 4.0*Gamma_y;
+        const double dr_2_2_0 = -rinv2*(dr_0_2_0 + dr_1_2_0*x4 + dr_2_1_0*x19 + x9);
+        const double x20 = 2.0*dr_2_0_1;
+        const double x21 = 2.0*dr_2_1_0;
+        const double dr_2_1_1 = -rinv2*(Gamma_y*x20 + Gamma_z*x21 + dr_0_1_1 + dr_1_1_1*x4);
+        const double t1_2_0_2 = (1.0/4.0)*T1_202;
+        const double x22 = 4.0*Gamma_z;
+        const double dr_2_0_2 = -rinv2*(dr_0_0_2 + dr_1_0_2*x4 + dr_2_0_1*x22 + x9);
+        const double x23 = 6.0*Gamma_y;
+        const double dr_1_3_0 = -rinv2*(Gamma_x*dr_0_3_0 + 6.0*dr_1_1_0 + dr_1_2_0*x23);
+        const double x24 = 4.0*dr_1_1_1;
+        const double x25 = 2.0*dr_1_2_0;
+        const double dr_1_2_1 = -rinv2*(Gamma_x*dr_0_2_1 + Gamma_y*x24 + Gamma_z*x25 + x11);
+        const double x26 = 2.0*dr_1_0_2;
+        const double dr_1_1_2 = -rinv2*(Gamma_x*dr_0_1_2 + Gamma_y*x26 + Gamma_z*x24 + x12);
+        const double x27 = 6.0*Gamma_z;
+        const double dr_1_0_3 = -rinv2*(Gamma_x*dr_0_0_3 + 6.0*dr_1_0_1 + dr_1_0_2*x27);
+        const double t1_0_4_0 = (1.0/24.0)*T1_040;
+        const double x28 = 7.0*Gamma_y;
+        const double dr_0_4_0 = -rinv2*(9.0*dr_0_2_0 + dr_0_3_0*x28);
+        const double x29 = 2.0*dr_0_3_0;
+        const double dr_0_3_1 = -rinv2*(Gamma_z*x29 + dr_0_2_1*x14 + x16);
+        const double t1_0_2_2 = (1.0/4.0)*T1_022;
+        const double dr_0_2_2 = -rinv2*(dr_0_0_2 + dr_0_1_2*x6 + dr_0_2_1*x22 + x15);
+        const double dr_0_1_3 = -rinv2*(Gamma_y*dr_0_0_3 + 6.0*dr_0_1_1 + dr_0_1_2*x27);
+        const double t1_0_0_4 = (1.0/24.0)*T1_004;
+        const double dr_0_0_4 = -rinv2*(7.0*Gamma_z*dr_0_0_3 + 9.0*dr_0_0_2);
+        const double dr_5_0_0 = -rinv2*(9.0*Gamma_x*dr_4_0_0 + 16.0*dr_3_0_0);
+        const double x30 = 2.0*dr_4_0_0;
+        const double dr_4_1_0 = -rinv2*(Gamma_y*x30 + 9.0*dr_2_1_0 + dr_3_1_0*x17);
+        const double dr_4_0_1 = -rinv2*(Gamma_z*x30 + 9.0*dr_2_0_1 + dr_3_0_1*x17);
+        const double dr_3_2_0 = -rinv2*(4.0*dr_1_2_0 + dr_2_2_0*x8 + dr_3_1_0*x19 + x18);
+        const double x31 = 2.0*Gamma_y;
+        const double x32 = 2.0*Gamma_z;
+        const double dr_3_1_1 = -rinv2*(dr_2_1_1*x8 + dr_3_0_1*x31 + dr_3_1_0*x32 + x24);
+        const double dr_3_0_2 = -rinv2*(4.0*dr_1_0_2 + dr_2_0_2*x8 + dr_3_0_1*x22 + x18);
+        const double dr_2_3_0 = -rinv2*(dr_0_3_0 + dr_1_3_0*x4 + 6.0*dr_2_1_0 + dr_2_2_0*x23);
+        const double dr_2_2_1 = -rinv2*(dr_0_2_1 + dr_1_2_1*x4 + dr_2_1_1*x19 + dr_2_2_0*x32 + x20);
+        const double dr_2_1_2 = -rinv2*(dr_0_1_2 + dr_1_1_2*x4 + dr_2_0_2*x31 + dr_2_1_1*x22 + x21);
+        const double dr_2_0_3 = -rinv2*(dr_0_0_3 + dr_1_0_3*x4 + 6.0*dr_2_0_1 + dr_2_0_2*x27);
+        const double dr_1_4_0 = -rinv2*(Gamma_x*dr_0_4_0 + 8.0*Gamma_y*dr_1_3_0 + 12.0*dr_1_2_0);
+        const double x33 = 6.0*dr_1_1_1;
+        const double dr_1_3_1 = -rinv2*(Gamma_x*dr_0_3_1 + dr_1_2_1*x23 + dr_1_3_0*x32 + x33);
+        const double dr_1_2_2 = -rinv2*(Gamma_x*dr_0_2_2 + dr_1_1_2*x19 + dr_1_2_1*x22 + x25 + x26);
+        const double dr_1_1_3 = -rinv2*(Gamma_x*dr_0_1_3 + dr_1_0_3*x31 + dr_1_1_2*x27 + x33);
+        const double x34 = 8.0*Gamma_z;
+        const double dr_1_0_4 = -rinv2*(Gamma_x*dr_0_0_4 + 12.0*dr_1_0_2 + dr_1_0_3*x34);
+        const double dr_0_5_0 = -rinv2*(9.0*Gamma_y*dr_0_4_0 + 16.0*dr_0_3_0);
+        const double dr_0_4_1 = -rinv2*(9.0*dr_0_2_1 + dr_0_3_1*x28 + dr_0_4_0*x32);
+        const double dr_0_3_2 = -rinv2*(4.0*dr_0_1_2 + dr_0_2_2*x14 + dr_0_3_1*x22 + x29);
+        const double dr_0_2_3 = -rinv2*(dr_0_0_3 + dr_0_1_3*x6 + 6.0*dr_0_2_1 + dr_0_2_2*x27);
+        const double dr_0_1_4 = -rinv2*(Gamma_y*dr_0_0_4 + 12.0*dr_0_1_2 + dr_0_1_3*x34);
+        const double dr_0_0_5 = -rinv2*(9.0*Gamma_z*dr_0_0_4 + 16.0*dr_0_0_3);
+        const double x35 = (1.0/2.0)*I2_00;
+        const double x36 = (1.0/2.0)*I2_11;
+        const double x37 = (1.0/2.0)*I2_22;
+        const double x38 = -x35 + x36 + x37;
+        const double mr_1_0_0_1_0_0 = R_00*x38;
+        const double x39 = x35 - x36 + x37;
+        const double mr_1_0_0_0_1_0 = R_01*x39;
+        const double x40 = x35 + x36 - x37;
+        const double mr_1_0_0_0_0_1 = R_02*x40;
+        const double mr_2_0_0_0_0_0 = R_00*mr_1_0_0_1_0_0 + R_01*mr_1_0_0_0_1_0 + R_02*mr_1_0_0_0_0_1;
+        const double ef_2_0_0_0_0_0 = dr_2_0_0*m1 + dr_2_0_2*t1_0_0_2 + dr_2_2_0*t1_0_2_0 + dr_4_0_0*t1_2_0_0;
+        const double mr_0_1_0_1_0_0 = R_10*x38;
+        const double mr_0_1_0_0_1_0 = R_11*x39;
+        const double mr_0_1_0_0_0_1 = R_12*x40;
+        const double mr_1_1_0_0_0_0 = R_00*mr_0_1_0_1_0_0 + R_01*mr_0_1_0_0_1_0 + R_02*mr_0_1_0_0_0_1;
+        const double ef_1_1_0_0_0_0 = dr_1_1_0*m1 + dr_1_1_2*t1_0_0_2 + dr_1_3_0*t1_0_2_0 + dr_3_1_0*t1_2_0_0;
+        const double mr_0_0_1_1_0_0 = R_20*x38;
+        const double mr_0_0_1_0_1_0 = R_21*x39;
+        const double mr_0_0_1_0_0_1 = R_22*x40;
+        const double mr_1_0_1_0_0_0 = R_00*mr_0_0_1_1_0_0 + R_01*mr_0_0_1_0_1_0 + R_02*mr_0_0_1_0_0_1;
+        const double ef_1_0_1_0_0_0 = dr_1_0_1*m1 + dr_1_0_3*t1_0_0_2 + dr_1_2_1*t1_0_2_0 + dr_3_0_1*t1_2_0_0;
+        const double mr_0_2_0_0_0_0 = R_10*mr_0_1_0_1_0_0 + R_11*mr_0_1_0_0_1_0 + R_12*mr_0_1_0_0_0_1;
+        const double ef_0_2_0_0_0_0 = dr_0_2_0*m1 + dr_0_2_2*t1_0_0_2 + dr_0_4_0*t1_0_2_0 + dr_2_2_0*t1_2_0_0;
+        const double mr_0_1_1_0_0_0 = R_10*mr_0_0_1_1_0_0 + R_11*mr_0_0_1_0_1_0 + R_12*mr_0_0_1_0_0_1;
+        const double ef_0_1_1_0_0_0 = dr_0_1_1*m1 + dr_0_1_3*t1_0_0_2 + dr_0_3_1*t1_0_2_0 + dr_2_1_1*t1_2_0_0;
+        const double mr_0_0_2_0_0_0 = R_20*mr_0_0_1_1_0_0 + R_21*mr_0_0_1_0_1_0 + R_22*mr_0_0_1_0_0_1;
+        const double ef_0_0_2_0_0_0 = dr_0_0_2*m1 + dr_0_0_4*t1_0_0_2 + dr_0_2_2*t1_0_2_0 + dr_2_0_2*t1_2_0_0;
+        const double mr_1_0_0_3_0_0 = R_00*T2_400;
+        const double mr_1_0_0_2_1_0 = R_01*T2_220;
+        const double mr_1_0_0_2_0_1 = R_02*T2_202;
+        const double mr_2_0_0_2_0_0 = R_00*mr_1_0_0_3_0_0 + R_01*mr_1_0_0_2_1_0 + R_02*mr_1_0_0_2_0_1;
+        const double mr_1_0_0_1_2_0 = R_00*T2_220;
+        const double mr_2_0_0_1_1_0 = R_00*mr_1_0_0_2_1_0 + R_01*mr_1_0_0_1_2_0;
+        const double mr_1_0_0_1_0_2 = R_00*T2_202;
+        const double mr_2_0_0_1_0_1 = R_00*mr_1_0_0_2_0_1 + R_02*mr_1_0_0_1_0_2;
+        const double mr_3_0_0_1_0_0 = R_00*mr_2_0_0_2_0_0 + R_01*mr_2_0_0_1_1_0 + R_02*mr_2_0_0_1_0_1;
+        const double mr_1_0_0_0_3_0 = R_01*T2_040;
+        const double mr_1_0_0_0_2_1 = R_02*T2_022;
+        const double mr_2_0_0_0_2_0 = R_00*mr_1_0_0_1_2_0 + R_01*mr_1_0_0_0_3_0 + R_02*mr_1_0_0_0_2_1;
+        const double mr_1_0_0_0_1_2 = R_01*T2_022;
+        const double mr_2_0_0_0_1_1 = R_01*mr_1_0_0_0_2_1 + R_02*mr_1_0_0_0_1_2;
+        const double mr_3_0_0_0_1_0 = R_00*mr_2_0_0_1_1_0 + R_01*mr_2_0_0_0_2_0 + R_02*mr_2_0_0_0_1_1;
+        const double mr_1_0_0_0_0_3 = R_02*T2_004;
+        const double mr_2_0_0_0_0_2 = R_00*mr_1_0_0_1_0_2 + R_01*mr_1_0_0_0_1_2 + R_02*mr_1_0_0_0_0_3;
+        const double mr_3_0_0_0_0_1 = R_00*mr_2_0_0_1_0_1 + R_01*mr_2_0_0_0_1_1 + R_02*mr_2_0_0_0_0_2;
+        const double mr_4_0_0_0_0_0 = R_00*mr_3_0_0_1_0_0 + R_01*mr_3_0_0_0_1_0 + R_02*mr_3_0_0_0_0_1;
+        const double ef_4_0_0_0_0_0 = dr_4_0_0*m1;
+        const double mr_0_1_0_3_0_0 = R_10*T2_400;
+        const double mr_0_1_0_2_1_0 = R_11*T2_220;
+        const double mr_0_1_0_2_0_1 = R_12*T2_202;
+        const double mr_1_1_0_2_0_0 = R_00*mr_0_1_0_3_0_0 + R_01*mr_0_1_0_2_1_0 + R_02*mr_0_1_0_2_0_1;
+        const double mr_0_1_0_1_2_0 = R_10*T2_220;
+        const double mr_1_1_0_1_1_0 = R_00*mr_0_1_0_2_1_0 + R_01*mr_0_1_0_1_2_0;
+        const double mr_0_1_0_1_0_2 = R_10*T2_202;
+        const double mr_1_1_0_1_0_1 = R_00*mr_0_1_0_2_0_1 + R_02*mr_0_1_0_1_0_2;
+        const double mr_2_1_0_1_0_0 = R_00*mr_1_1_0_2_0_0 + R_01*mr_1_1_0_1_1_0 + R_02*mr_1_1_0_1_0_1;
+        const double mr_0_1_0_0_3_0 = R_11*T2_040;
+        const double mr_0_1_0_0_2_1 = R_12*T2_022;
+        const double mr_1_1_0_0_2_0 = R_00*mr_0_1_0_1_2_0 + R_01*mr_0_1_0_0_3_0 + R_02*mr_0_1_0_0_2_1;
+        const double mr_0_1_0_0_1_2 = R_11*T2_022;
+        const double mr_1_1_0_0_1_1 = R_01*mr_0_1_0_0_2_1 + R_02*mr_0_1_0_0_1_2;
+        const double mr_2_1_0_0_1_0 = R_00*mr_1_1_0_1_1_0 + R_01*mr_1_1_0_0_2_0 + R_02*mr_1_1_0_0_1_1;
+        const double mr_0_1_0_0_0_3 = R_12*T2_004;
+        const double mr_1_1_0_0_0_2 = R_00*mr_0_1_0_1_0_2 + R_01*mr_0_1_0_0_1_2 + R_02*mr_0_1_0_0_0_3;
+        const double mr_2_1_0_0_0_1 = R_00*mr_1_1_0_1_0_1 + R_01*mr_1_1_0_0_1_1 + R_02*mr_1_1_0_0_0_2;
+        const double mr_3_1_0_0_0_0 = R_00*mr_2_1_0_1_0_0 + R_01*mr_2_1_0_0_1_0 + R_02*mr_2_1_0_0_0_1;
+        const double ef_3_1_0_0_0_0 = dr_3_1_0*m1;
+        const double mr_0_0_1_3_0_0 = R_20*T2_400;
+        const double mr_0_0_1_2_1_0 = R_21*T2_220;
+        const double mr_0_0_1_2_0_1 = R_22*T2_202;
+        const double mr_1_0_1_2_0_0 = R_00*mr_0_0_1_3_0_0 + R_01*mr_0_0_1_2_1_0 + R_02*mr_0_0_1_2_0_1;
+        const double mr_0_0_1_1_2_0 = R_20*T2_220;
+        const double mr_1_0_1_1_1_0 = R_00*mr_0_0_1_2_1_0 + R_01*mr_0_0_1_1_2_0;
+        const double mr_0_0_1_1_0_2 = R_20*T2_202;
+        const double mr_1_0_1_1_0_1 = R_00*mr_0_0_1_2_0_1 + R_02*mr_0_0_1_1_0_2;
+        const double mr_2_0_1_1_0_0 = R_00*mr_1_0_1_2_0_0 + R_01*mr_1_0_1_1_1_0 + R_02*mr_1_0_1_1_0_1;
+        const double mr_0_0_1_0_3_0 = R_21*T2_040;
+        const double mr_0_0_1_0_2_1 = R_22*T2_022;
+        const double mr_1_0_1_0_2_0 = R_00*mr_0_0_1_1_2_0 + R_01*mr_0_0_1_0_3_0 + R_02*mr_0_0_1_0_2_1;
+        const double mr_0_0_1_0_1_2 = R_21*T2_022;
+        const double mr_1_0_1_0_1_1 = R_01*mr_0_0_1_0_2_1 + R_02*mr_0_0_1_0_1_2;
+        const double mr_2_0_1_0_1_0 = R_00*mr_1_0_1_1_1_0 + R_01*mr_1_0_1_0_2_0 + R_02*mr_1_0_1_0_1_1;
+        const double mr_0_0_1_0_0_3 = R_22*T2_004;
+        const double mr_1_0_1_0_0_2 = R_00*mr_0_0_1_1_0_2 + R_01*mr_0_0_1_0_1_2 + R_02*mr_0_0_1_0_0_3;
+        const double mr_2_0_1_0_0_1 = R_00*mr_1_0_1_1_0_1 + R_01*mr_1_0_1_0_1_1 + R_02*mr_1_0_1_0_0_2;
+        const double mr_3_0_1_0_0_0 = R_00*mr_2_0_1_1_0_0 + R_01*mr_2_0_1_0_1_0 + R_02*mr_2_0_1_0_0_1;
+        const double ef_3_0_1_0_0_0 = dr_3_0_1*m1;
+        const double mr_0_2_0_2_0_0 = R_10*mr_0_1_0_3_0_0 + R_11*mr_0_1_0_2_1_0 + R_12*mr_0_1_0_2_0_1;
+        const double mr_0_2_0_1_1_0 = R_10*mr_0_1_0_2_1_0 + R_11*mr_0_1_0_1_2_0;
+        const double mr_0_2_0_1_0_1 = R_10*mr_0_1_0_2_0_1 + R_12*mr_0_1_0_1_0_2;
+        const double mr_1_2_0_1_0_0 = R_00*mr_0_2_0_2_0_0 + R_01*mr_0_2_0_1_1_0 + R_02*mr_0_2_0_1_0_1;
+        const double mr_0_2_0_0_2_0 = R_10*mr_0_1_0_1_2_0 + R_11*mr_0_1_0_0_3_0 + R_12*mr_0_1_0_0_2_1;
+        const double mr_0_2_0_0_1_1 = R_11*mr_0_1_0_0_2_1 + R_12*mr_0_1_0_0_1_2;
+        const double mr_1_2_0_0_1_0 = R_00*mr_0_2_0_1_1_0 + R_01*mr_0_2_0_0_2_0 + R_02*mr_0_2_0_0_1_1;
+        const double mr_0_2_0_0_0_2 = R_10*mr_0_1_0_1_0_2 + R_11*mr_0_1_0_0_1_2 + R_12*mr_0_1_0_0_0_3;
+        const double mr_1_2_0_0_0_1 = R_00*mr_0_2_0_1_0_1 + R_01*mr_0_2_0_0_1_1 + R_02*mr_0_2_0_0_0_2;
+        const double mr_2_2_0_0_0_0 = R_00*mr_1_2_0_1_0_0 + R_01*mr_1_2_0_0_1_0 + R_02*mr_1_2_0_0_0_1;
+        const double ef_2_2_0_0_0_0 = dr_2_2_0*m1;
+        const double mr_0_1_1_2_0_0 = R_10*mr_0_0_1_3_0_0 + R_11*mr_0_0_1_2_1_0 + R_12*mr_0_0_1_2_0_1;
+        const double mr_0_1_1_1_1_0 = R_10*mr_0_0_1_2_1_0 + R_11*mr_0_0_1_1_2_0;
+        const double mr_0_1_1_1_0_1 = R_10*mr_0_0_1_2_0_1 + R_12*mr_0_0_1_1_0_2;
+        const double mr_1_1_1_1_0_0 = R_00*mr_0_1_1_2_0_0 + R_01*mr_0_1_1_1_1_0 + R_02*mr_0_1_1_1_0_1;
+        const double mr_0_1_1_0_2_0 = R_10*mr_0_0_1_1_2_0 + R_11*mr_0_0_1_0_3_0 + R_12*mr_0_0_1_0_2_1;
+        const double mr_0_1_1_0_1_1 = R_11*mr_0_0_1_0_2_1 + R_12*mr_0_0_1_0_1_2;
+        const double mr_1_1_1_0_1_0 = R_00*mr_0_1_1_1_1_0 + R_01*mr_0_1_1_0_2_0 + R_02*mr_0_1_1_0_1_1;
+        const double mr_0_1_1_0_0_2 = R_10*mr_0_0_1_1_0_2 + R_11*mr_0_0_1_0_1_2 + R_12*mr_0_0_1_0_0_3;
+        const double mr_1_1_1_0_0_1 = R_00*mr_0_1_1_1_0_1 + R_01*mr_0_1_1_0_1_1 + R_02*mr_0_1_1_0_0_2;
+        const double mr_2_1_1_0_0_0 = R_00*mr_1_1_1_1_0_0 + R_01*mr_1_1_1_0_1_0 + R_02*mr_1_1_1_0_0_1;
+        const double ef_2_1_1_0_0_0 = dr_2_1_1*m1;
+        const double mr_0_0_2_2_0_0 = R_20*mr_0_0_1_3_0_0 + R_21*mr_0_0_1_2_1_0 + R_22*mr_0_0_1_2_0_1;
+        const double mr_0_0_2_1_1_0 = R_20*mr_0_0_1_2_1_0 + R_21*mr_0_0_1_1_2_0;
+        const double mr_0_0_2_1_0_1 = R_20*mr_0_0_1_2_0_1 + R_22*mr_0_0_1_1_0_2;
+        const double mr_1_0_2_1_0_0 = R_00*mr_0_0_2_2_0_0 + R_01*mr_0_0_2_1_1_0 + R_02*mr_0_0_2_1_0_1;
+        const double mr_0_0_2_0_2_0 = R_20*mr_0_0_1_1_2_0 + R_21*mr_0_0_1_0_3_0 + R_22*mr_0_0_1_0_2_1;
+        const double mr_0_0_2_0_1_1 = R_21*mr_0_0_1_0_2_1 + R_22*mr_0_0_1_0_1_2;
+        const double mr_1_0_2_0_1_0 = R_00*mr_0_0_2_1_1_0 + R_01*mr_0_0_2_0_2_0 + R_02*mr_0_0_2_0_1_1;
+        const double mr_0_0_2_0_0_2 = R_20*mr_0_0_1_1_0_2 + R_21*mr_0_0_1_0_1_2 + R_22*mr_0_0_1_0_0_3;
+        const double mr_1_0_2_0_0_1 = R_00*mr_0_0_2_1_0_1 + R_01*mr_0_0_2_0_1_1 + R_02*mr_0_0_2_0_0_2;
+        const double mr_2_0_2_0_0_0 = R_00*mr_1_0_2_1_0_0 + R_01*mr_1_0_2_0_1_0 + R_02*mr_1_0_2_0_0_1;
+        const double ef_2_0_2_0_0_0 = dr_2_0_2*m1;
+        const double mr_0_3_0_1_0_0 = R_10*mr_0_2_0_2_0_0 + R_11*mr_0_2_0_1_1_0 + R_12*mr_0_2_0_1_0_1;
+        const double mr_0_3_0_0_1_0 = R_10*mr_0_2_0_1_1_0 + R_11*mr_0_2_0_0_2_0 + R_12*mr_0_2_0_0_1_1;
+        const double mr_0_3_0_0_0_1 = R_10*mr_0_2_0_1_0_1 + R_11*mr_0_2_0_0_1_1 + R_12*mr_0_2_0_0_0_2;
+        const double mr_1_3_0_0_0_0 = R_00*mr_0_3_0_1_0_0 + R_01*mr_0_3_0_0_1_0 + R_02*mr_0_3_0_0_0_1;
+        const double ef_1_3_0_0_0_0 = dr_1_3_0*m1;
+        const double mr_0_2_1_1_0_0 = R_10*mr_0_1_1_2_0_0 + R_11*mr_0_1_1_1_1_0 + R_12*mr_0_1_1_1_0_1;
+        const double mr_0_2_1_0_1_0 = R_10*mr_0_1_1_1_1_0 + R_11*mr_0_1_1_0_2_0 + R_12*mr_0_1_1_0_1_1;
+        const double mr_0_2_1_0_0_1 = R_10*mr_0_1_1_1_0_1 + R_11*mr_0_1_1_0_1_1 + R_12*mr_0_1_1_0_0_2;
+        const double mr_1_2_1_0_0_0 = R_00*mr_0_2_1_1_0_0 + R_01*mr_0_2_1_0_1_0 + R_02*mr_0_2_1_0_0_1;
+        const double ef_1_2_1_0_0_0 = dr_1_2_1*m1;
+        const double mr_0_1_2_1_0_0 = R_10*mr_0_0_2_2_0_0 + R_11*mr_0_0_2_1_1_0 + R_12*mr_0_0_2_1_0_1;
+        const double mr_0_1_2_0_1_0 = R_10*mr_0_0_2_1_1_0 + R_11*mr_0_0_2_0_2_0 + R_12*mr_0_0_2_0_1_1;
+        const double mr_0_1_2_0_0_1 = R_10*mr_0_0_2_1_0_1 + R_11*mr_0_0_2_0_1_1 + R_12*mr_0_0_2_0_0_2;
+        const double mr_1_1_2_0_0_0 = R_00*mr_0_1_2_1_0_0 + R_01*mr_0_1_2_0_1_0 + R_02*mr_0_1_2_0_0_1;
+        const double ef_1_1_2_0_0_0 = dr_1_1_2*m1;
+        const double mr_0_0_3_1_0_0 = R_20*mr_0_0_2_2_0_0 + R_21*mr_0_0_2_1_1_0 + R_22*mr_0_0_2_1_0_1;
+        const double mr_0_0_3_0_1_0 = R_20*mr_0_0_2_1_1_0 + R_21*mr_0_0_2_0_2_0 + R_22*mr_0_0_2_0_1_1;
+        const double mr_0_0_3_0_0_1 = R_20*mr_0_0_2_1_0_1 + R_21*mr_0_0_2_0_1_1 + R_22*mr_0_0_2_0_0_2;
+        const double mr_1_0_3_0_0_0 = R_00*mr_0_0_3_1_0_0 + R_01*mr_0_0_3_0_1_0 + R_02*mr_0_0_3_0_0_1;
+        const double ef_1_0_3_0_0_0 = dr_1_0_3*m1;
+        const double mr_0_4_0_0_0_0 = R_10*mr_0_3_0_1_0_0 + R_11*mr_0_3_0_0_1_0 + R_12*mr_0_3_0_0_0_1;
+        const double ef_0_4_0_0_0_0 = dr_0_4_0*m1;
+        const double mr_0_3_1_0_0_0 = R_10*mr_0_2_1_1_0_0 + R_11*mr_0_2_1_0_1_0 + R_12*mr_0_2_1_0_0_1;
+        const double ef_0_3_1_0_0_0 = dr_0_3_1*m1;
+        const double mr_0_2_2_0_0_0 = R_10*mr_0_1_2_1_0_0 + R_11*mr_0_1_2_0_1_0 + R_12*mr_0_1_2_0_0_1;
+        const double ef_0_2_2_0_0_0 = dr_0_2_2*m1;
+        const double mr_0_1_3_0_0_0 = R_10*mr_0_0_3_1_0_0 + R_11*mr_0_0_3_0_1_0 + R_12*mr_0_0_3_0_0_1;
+        const double ef_0_1_3_0_0_0 = dr_0_1_3*m1;
+        const double mr_0_0_4_0_0_0 = R_20*mr_0_0_3_1_0_0 + R_21*mr_0_0_3_0_1_0 + R_22*mr_0_0_3_0_0_1;
+        const double ef_0_0_4_0_0_0 = dr_0_0_4*m1;
+        const double x41 = (1.0/6.0)*ef_1_0_3_0_0_0;
+        const double x42 = (1.0/2.0)*ef_1_1_2_0_0_0;
+        const double x43 = (1.0/2.0)*ef_1_2_1_0_0_0;
+        const double x44 = (1.0/6.0)*ef_1_3_0_0_0_0;
+        const double x45 = (1.0/2.0)*ef_2_0_2_0_0_0;
+        const double x46 = (1.0/2.0)*ef_2_2_0_0_0_0;
+        const double x47 = (1.0/2.0)*ef_3_0_1_0_0_0;
+        const double x48 = (1.0/2.0)*ef_3_1_0_0_0_0;
+        const double x49 = (1.0/6.0)*ef_4_0_0_0_0_0;
+        const double Vz_0 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_1_0_0 + ef_1_1_0_0_0_0*mr_0_1_0_1_0_0 + ef_2_0_0_0_0_0*mr_1_0_0_1_0_0 + ef_2_1_1_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_3_1_0_0*x41 + mr_0_1_2_1_0_0*x42 + mr_0_2_1_1_0_0*x43 + mr_0_3_0_1_0_0*x44 + mr_1_0_2_1_0_0*x45 + mr_1_2_0_1_0_0*x46 + mr_2_0_1_1_0_0*x47 + mr_2_1_0_1_0_0*x48 + mr_3_0_0_1_0_0*x49);
+        const double Vz_1 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_1_0 + ef_1_1_0_0_0_0*mr_0_1_0_0_1_0 + ef_2_0_0_0_0_0*mr_1_0_0_0_1_0 + ef_2_1_1_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_3_0_1_0*x41 + mr_0_1_2_0_1_0*x42 + mr_0_2_1_0_1_0*x43 + mr_0_3_0_0_1_0*x44 + mr_1_0_2_0_1_0*x45 + mr_1_2_0_0_1_0*x46 + mr_2_0_1_0_1_0*x47 + mr_2_1_0_0_1_0*x48 + mr_3_0_0_0_1_0*x49);
+        const double Vz_2 = -G*(ef_1_0_1_0_0_0*mr_0_0_1_0_0_1 + ef_1_1_0_0_0_0*mr_0_1_0_0_0_1 + ef_2_0_0_0_0_0*mr_1_0_0_0_0_1 + ef_2_1_1_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_3_0_0_1*x41 + mr_0_1_2_0_0_1*x42 + mr_0_2_1_0_0_1*x43 + mr_0_3_0_0_0_1*x44 + mr_1_0_2_0_0_1*x45 + mr_1_2_0_0_0_1*x46 + mr_2_0_1_0_0_1*x47 + mr_2_1_0_0_0_1*x48 + mr_3_0_0_0_0_1*x49);
+        const double x50 = (1.0/6.0)*ef_0_1_3_0_0_0;
+        const double x51 = (1.0/2.0)*ef_0_2_2_0_0_0;
+        const double x52 = (1.0/2.0)*ef_0_3_1_0_0_0;
+        const double x53 = (1.0/6.0)*ef_0_4_0_0_0_0;
+        const double x54 = (1.0/2.0)*ef_1_3_0_0_0_0;
+        const double x55 = (1.0/2.0)*ef_2_1_1_0_0_0;
+        const double x56 = (1.0/6.0)*ef_3_1_0_0_0_0;
+        const double Vz_3 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_1_0_0 + ef_0_2_0_0_0_0*mr_0_1_0_1_0_0 + ef_1_1_0_0_0_0*mr_1_0_0_1_0_0 + ef_1_2_1_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_3_1_0_0*x50 + mr_0_1_2_1_0_0*x51 + mr_0_2_1_1_0_0*x52 + mr_0_3_0_1_0_0*x53 + mr_1_0_2_1_0_0*x42 + mr_1_2_0_1_0_0*x54 + mr_2_0_1_1_0_0*x55 + mr_2_1_0_1_0_0*x46 + mr_3_0_0_1_0_0*x56);
+        const double Vz_4 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_1_0 + ef_0_2_0_0_0_0*mr_0_1_0_0_1_0 + ef_1_1_0_0_0_0*mr_1_0_0_0_1_0 + ef_1_2_1_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_3_0_1_0*x50 + mr_0_1_2_0_1_0*x51 + mr_0_2_1_0_1_0*x52 + mr_0_3_0_0_1_0*x53 + mr_1_0_2_0_1_0*x42 + mr_1_2_0_0_1_0*x54 + mr_2_0_1_0_1_0*x55 + mr_2_1_0_0_1_0*x46 + mr_3_0_0_0_1_0*x56);
+        const double Vz_5 = -G*(ef_0_1_1_0_0_0*mr_0_0_1_0_0_1 + ef_0_2_0_0_0_0*mr_0_1_0_0_0_1 + ef_1_1_0_0_0_0*mr_1_0_0_0_0_1 + ef_1_2_1_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_3_0_0_1*x50 + mr_0_1_2_0_0_1*x51 + mr_0_2_1_0_0_1*x52 + mr_0_3_0_0_0_1*x53 + mr_1_0_2_0_0_1*x42 + mr_1_2_0_0_0_1*x54 + mr_2_0_1_0_0_1*x55 + mr_2_1_0_0_0_1*x46 + mr_3_0_0_0_0_1*x56);
+        const double x57 = (1.0/6.0)*ef_0_0_4_0_0_0;
+        const double x58 = (1.0/2.0)*ef_0_1_3_0_0_0;
+        const double x59 = (1.0/6.0)*ef_0_3_1_0_0_0;
+        const double x60 = (1.0/2.0)*ef_1_0_3_0_0_0;
+        const double x61 = (1.0/6.0)*ef_3_0_1_0_0_0;
+        const double Vz_6 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_1_0_0 + ef_0_1_1_0_0_0*mr_0_1_0_1_0_0 + ef_1_0_1_0_0_0*mr_1_0_0_1_0_0 + ef_1_1_2_0_0_0*mr_1_1_1_1_0_0 + mr_0_0_3_1_0_0*x57 + mr_0_1_2_1_0_0*x58 + mr_0_2_1_1_0_0*x51 + mr_0_3_0_1_0_0*x59 + mr_1_0_2_1_0_0*x60 + mr_1_2_0_1_0_0*x43 + mr_2_0_1_1_0_0*x45 + mr_2_1_0_1_0_0*x55 + mr_3_0_0_1_0_0*x61);
+        const double Vz_7 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_1_0 + ef_0_1_1_0_0_0*mr_0_1_0_0_1_0 + ef_1_0_1_0_0_0*mr_1_0_0_0_1_0 + ef_1_1_2_0_0_0*mr_1_1_1_0_1_0 + mr_0_0_3_0_1_0*x57 + mr_0_1_2_0_1_0*x58 + mr_0_2_1_0_1_0*x51 + mr_0_3_0_0_1_0*x59 + mr_1_0_2_0_1_0*x60 + mr_1_2_0_0_1_0*x43 + mr_2_0_1_0_1_0*x45 + mr_2_1_0_0_1_0*x55 + mr_3_0_0_0_1_0*x61);
+        const double Vz_8 = -G*(ef_0_0_2_0_0_0*mr_0_0_1_0_0_1 + ef_0_1_1_0_0_0*mr_0_1_0_0_0_1 + ef_1_0_1_0_0_0*mr_1_0_0_0_0_1 + ef_1_1_2_0_0_0*mr_1_1_1_0_0_1 + mr_0_0_3_0_0_1*x57 + mr_0_1_2_0_0_1*x58 + mr_0_2_1_0_0_1*x51 + mr_0_3_0_0_0_1*x59 + mr_1_0_2_0_0_1*x60 + mr_1_2_0_0_0_1*x43 + mr_2_0_1_0_0_1*x45 + mr_2_1_0_0_0_1*x55 + mr_3_0_0_0_0_1*x61);
+        const double ef_0_0_0_1_0_0 = dr_1_0_0*m1 + dr_1_0_2*t1_0_0_2 + dr_1_0_4*t1_0_0_4 + dr_1_2_0*t1_0_2_0 + dr_1_2_2*t1_0_2_2 + dr_1_4_0*t1_0_4_0 + dr_3_0_0*t1_2_0_0 + dr_3_0_2*t1_2_0_2 + dr_3_2_0*t1_2_2_0 + dr_5_0_0*t1_4_0_0;
+        const double ef_2_0_0_1_0_0 = dr_3_0_0*m1 + dr_3_0_2*t1_0_0_2 + dr_3_2_0*t1_0_2_0 + dr_5_0_0*t1_2_0_0;
+        const double x62 = dr_2_1_0*m1 + dr_2_1_2*t1_0_0_2 + dr_2_3_0*t1_0_2_0 + dr_4_1_0*t1_2_0_0;
+        const double ef_1_1_0_1_0_0 = x62;
+        const double x63 = dr_2_0_1*m1 + dr_2_0_3*t1_0_0_2 + dr_2_2_1*t1_0_2_0 + dr_4_0_1*t1_2_0_0;
+        const double ef_1_0_1_1_0_0 = x63;
+        const double x64 = dr_1_2_0*m1 + dr_1_2_2*t1_0_0_2 + dr_1_4_0*t1_0_2_0 + dr_3_2_0*t1_2_0_0;
+        const double ef_0_2_0_1_0_0 = x64;
+        const double x65 = dr_1_1_1*m1 + dr_1_1_3*t1_0_0_2 + dr_1_3_1*t1_0_2_0 + dr_3_1_1*t1_2_0_0;
+        const double ef_0_1_1_1_0_0 = x65;
+        const double x66 = dr_1_0_2*m1 + dr_1_0_4*t1_0_0_2 + dr_1_2_2*t1_0_2_0 + dr_3_0_2*t1_2_0_0;
+        const double ef_0_0_2_1_0_0 = x66;
+        const double ef_4_0_0_1_0_0 = dr_5_0_0*m1;
+        const double x67 = dr_4_1_0*m1;
+        const double ef_3_1_0_1_0_0 = x67;
+        const double x68 = dr_4_0_1*m1;
+        const double ef_3_0_1_1_0_0 = x68;
+        const double x69 = dr_3_2_0*m1;
+        const double ef_2_2_0_1_0_0 = x69;
+        const double x70 = dr_3_1_1*m1;
+        const double ef_2_1_1_1_0_0 = x70;
+        const double x71 = dr_3_0_2*m1;
+        const double ef_2_0_2_1_0_0 = x71;
+        const double x72 = dr_2_3_0*m1;
+        const double ef_1_3_0_1_0_0 = x72;
+        const double x73 = dr_2_2_1*m1;
+        const double ef_1_2_1_1_0_0 = x73;
+        const double x74 = dr_2_1_2*m1;
+        const double ef_1_1_2_1_0_0 = x74;
+        const double x75 = dr_2_0_3*m1;
+        const double ef_1_0_3_1_0_0 = x75;
+        const double x76 = dr_1_4_0*m1;
+        const double ef_0_4_0_1_0_0 = x76;
+        const double x77 = dr_1_3_1*m1;
+        const double ef_0_3_1_1_0_0 = x77;
+        const double x78 = dr_1_2_2*m1;
+        const double ef_0_2_2_1_0_0 = x78;
+        const double x79 = dr_1_1_3*m1;
+        const double ef_0_1_3_1_0_0 = x79;
+        const double x80 = dr_1_0_4*m1;
+        const double ef_0_0_4_1_0_0 = x80;
+        const double x81 = (1.0/2.0)*mr_0_0_2_0_0_0;
+        const double x82 = (1.0/24.0)*mr_0_0_4_0_0_0;
+        const double x83 = (1.0/6.0)*mr_0_1_3_0_0_0;
+        const double x84 = (1.0/2.0)*mr_0_2_0_0_0_0;
+        const double x85 = (1.0/4.0)*mr_0_2_2_0_0_0;
+        const double x86 = (1.0/6.0)*mr_0_3_1_0_0_0;
+        const double x87 = (1.0/24.0)*mr_0_4_0_0_0_0;
+        const double x88 = (1.0/6.0)*mr_1_0_3_0_0_0;
+        const double x89 = (1.0/2.0)*mr_1_1_2_0_0_0;
+        const double x90 = (1.0/2.0)*mr_1_2_1_0_0_0;
+        const double x91 = (1.0/6.0)*mr_1_3_0_0_0_0;
+        const double x92 = (1.0/2.0)*mr_2_0_0_0_0_0;
+        const double x93 = (1.0/4.0)*mr_2_0_2_0_0_0;
+        const double x94 = (1.0/2.0)*mr_2_1_1_0_0_0;
+        const double x95 = (1.0/4.0)*mr_2_2_0_0_0_0;
+        const double x96 = (1.0/6.0)*mr_3_0_1_0_0_0;
+        const double x97 = (1.0/6.0)*mr_3_1_0_0_0_0;
+        const double x98 = (1.0/24.0)*mr_4_0_0_0_0_0;
+        const double Vz_15 = -G*(ef_0_0_0_1_0_0*m2 + ef_0_0_2_1_0_0*x81 + ef_0_0_4_1_0_0*x82 + ef_0_1_1_1_0_0*mr_0_1_1_0_0_0 + ef_0_1_3_1_0_0*x83 + ef_0_2_0_1_0_0*x84 + ef_0_2_2_1_0_0*x85 + ef_0_3_1_1_0_0*x86 + ef_0_4_0_1_0_0*x87 + ef_1_0_1_1_0_0*mr_1_0_1_0_0_0 + ef_1_0_3_1_0_0*x88 + ef_1_1_0_1_0_0*mr_1_1_0_0_0_0 + ef_1_1_2_1_0_0*x89 + ef_1_2_1_1_0_0*x90 + ef_1_3_0_1_0_0*x91 + ef_2_0_0_1_0_0*x92 + ef_2_0_2_1_0_0*x93 + ef_2_1_1_1_0_0*x94 + ef_2_2_0_1_0_0*x95 + ef_3_0_1_1_0_0*x96 + ef_3_1_0_1_0_0*x97 + ef_4_0_0_1_0_0*x98);
+        const double ef_0_0_0_0_1_0 = dr_0_1_0*m1 + dr_0_1_2*t1_0_0_2 + dr_0_1_4*t1_0_0_4 + dr_0_3_0*t1_0_2_0 + dr_0_3_2*t1_0_2_2 + dr_0_5_0*t1_0_4_0 + dr_2_1_0*t1_2_0_0 + dr_2_1_2*t1_2_0_2 + dr_2_3_0*t1_2_2_0 + dr_4_1_0*t1_4_0_0;
+        const double ef_2_0_0_0_1_0 = x62;
+        const double ef_1_1_0_0_1_0 = x64;
+        const double ef_1_0_1_0_1_0 = x65;
+        const double ef_0_2_0_0_1_0 = dr_0_3_0*m1 + dr_0_3_2*t1_0_0_2 + dr_0_5_0*t1_0_2_0 + dr_2_3_0*t1_2_0_0;
+        const double x99 = dr_0_2_1*m1 + dr_0_2_3*t1_0_0_2 + dr_0_4_1*t1_0_2_0 + dr_2_2_1*t1_2_0_0;
+        const double ef_0_1_1_0_1_0 = x99;
+        const double x100 = dr_0_1_2*m1 + dr_0_1_4*t1_0_0_2 + dr_0_3_2*t1_0_2_0 + dr_2_1_2*t1_2_0_0;
+        const double ef_0_0_2_0_1_0 = x100;
+        const double ef_4_0_0_0_1_0 = x67;
+        const double ef_3_1_0_0_1_0 = x69;
+        const double ef_3_0_1_0_1_0 = x70;
+        const double ef_2_2_0_0_1_0 = x72;
+        const double ef_2_1_1_0_1_0 = x73;
+        const double ef_2_0_2_0_1_0 = x74;
+        const double ef_1_3_0_0_1_0 = x76;
+        const double ef_1_2_1_0_1_0 = x77;
+        const double ef_1_1_2_0_1_0 = x78;
+        const double ef_1_0_3_0_1_0 = x79;
+        const double ef_0_4_0_0_1_0 = dr_0_5_0*m1;
+        const double x101 = dr_0_4_1*m1;
+        const double ef_0_3_1_0_1_0 = x101;
+        const double x102 = dr_0_3_2*m1;
+        const double ef_0_2_2_0_1_0 = x102;
+        const double x103 = dr_0_2_3*m1;
+        const double ef_0_1_3_0_1_0 = x103;
+        const double x104 = dr_0_1_4*m1;
+        const double ef_0_0_4_0_1_0 = x104;
+        const double Vz_16 = -G*(ef_0_0_0_0_1_0*m2 + ef_0_0_2_0_1_0*x81 + ef_0_0_4_0_1_0*x82 + ef_0_1_1_0_1_0*mr_0_1_1_0_0_0 + ef_0_1_3_0_1_0*x83 + ef_0_2_0_0_1_0*x84 + ef_0_2_2_0_1_0*x85 + ef_0_3_1_0_1_0*x86 + ef_0_4_0_0_1_0*x87 + ef_1_0_1_0_1_0*mr_1_0_1_0_0_0 + ef_1_0_3_0_1_0*x88 + ef_1_1_0_0_1_0*mr_1_1_0_0_0_0 + ef_1_1_2_0_1_0*x89 + ef_1_2_1_0_1_0*x90 + ef_1_3_0_0_1_0*x91 + ef_2_0_0_0_1_0*x92 + ef_2_0_2_0_1_0*x93 + ef_2_1_1_0_1_0*x94 + ef_2_2_0_0_1_0*x95 + ef_3_0_1_0_1_0*x96 + ef_3_1_0_0_1_0*x97 + ef_4_0_0_0_1_0*x98);
+        const double ef_0_0_0_0_0_1 = dr_0_0_1*m1 + dr_0_0_3*t1_0_0_2 + dr_0_0_5*t1_0_0_4 + dr_0_2_1*t1_0_2_0 + dr_0_2_3*t1_0_2_2 + dr_0_4_1*t1_0_4_0 + dr_2_0_1*t1_2_0_0 + dr_2_0_3*t1_2_0_2 + dr_2_2_1*t1_2_2_0 + dr_4_0_1*t1_4_0_0;
+        const double ef_2_0_0_0_0_1 = x63;
+        const double ef_1_1_0_0_0_1 = x65;
+        const double ef_1_0_1_0_0_1 = x66;
+        const double ef_0_2_0_0_0_1 = x99;
+        const double ef_0_1_1_0_0_1 = x100;
+        const double ef_0_0_2_0_0_1 = dr_0_0_3*m1 + dr_0_0_5*t1_0_0_2 + dr_0_2_3*t1_0_2_0 + dr_2_0_3*t1_2_0_0;
+        const double ef_4_0_0_0_0_1 = x68;
+        const double ef_3_1_0_0_0_1 = x70;
+        const double ef_3_0_1_0_0_1 = x71;
+        const double ef_2_2_0_0_0_1 = x73;
+        const double ef_2_1_1_0_0_1 = x74;
+        const double ef_2_0_2_0_0_1 = x75;
+        const double ef_1_3_0_0_0_1 = x77;
+        const double ef_1_2_1_0_0_1 = x78;
+        const double ef_1_1_2_0_0_1 = x79;
+        const double ef_1_0_3_0_0_1 = x80;
+        const double ef_0_4_0_0_0_1 = x101;
+        const double ef_0_3_1_0_0_1 = x102;
+        const double ef_0_2_2_0_0_1 = x103;
+        const double ef_0_1_3_0_0_1 = x104;
+        const double ef_0_0_4_0_0_1 = dr_0_0_5*m1;
+        const double Vz_17 = -G*(ef_0_0_0_0_0_1*m2 + ef_0_0_2_0_0_1*x81 + ef_0_0_4_0_0_1*x82 + ef_0_1_1_0_0_1*mr_0_1_1_0_0_0 + ef_0_1_3_0_0_1*x83 + ef_0_2_0_0_0_1*x84 + ef_0_2_2_0_0_1*x85 + ef_0_3_1_0_0_1*x86 + ef_0_4_0_0_0_1*x87 + ef_1_0_1_0_0_1*mr_1_0_1_0_0_0 + ef_1_0_3_0_0_1*x88 + ef_1_1_0_0_0_1*mr_1_1_0_0_0_0 + ef_1_1_2_0_0_1*x89 + ef_1_2_1_0_0_1*x90 + ef_1_3_0_0_0_1*x91 + ef_2_0_0_0_0_1*x92 + ef_2_0_2_0_0_1*x93 + ef_2_1_1_0_0_1*x94 + ef_2_2_0_0_0_1*x95 + ef_3_0_1_0_0_1*x96 + ef_3_1_0_0_0_1*x97 + ef_4_0_0_0_0_1*x98);
+        const double Hz_9 = -Gamma_y*K1_00*P_z + Gamma_z*K1_00*P_y + K1_00*Pi1_x;
+        const double Hz_10 = Gamma_x*K1_11*P_z - Gamma_z*K1_11*P_x + K1_11*Pi1_y;
+        const double Hz_11 = -Gamma_x*K1_22*P_y + Gamma_y*K1_22*P_x + K1_22*Pi1_z;
+        const double Hz_12 = K2_00*Pi2_x;
+        const double Hz_13 = K2_11*Pi2_y;
+        const double Hz_14 = K2_22*Pi2_z;
+        const double Hz_15 = Hz_10*P_z - Hz_11*P_y + Vz_15;
+        const double Hz_16 = Hz_11*P_x - Hz_9*P_z + Vz_16;
+        const double Hz_17 = -Hz_10*P_x + Hz_9*P_y + Vz_17;
+        const double x105 = 1.0/m1;
+        const double x106 = 1.0/m2;
+        const double Hz_18 = Gamma_y*Hz_11 - Gamma_z*Hz_10 + P_x*x105 + P_x*x106;
+        const double Hz_19 = -Gamma_x*Hz_11 + Gamma_z*Hz_9 + P_y*x105 + P_y*x106;
+        const double Hz_20 = Gamma_x*Hz_10 - Gamma_y*Hz_9 + P_z*x105 + P_z*x106;
+        out[0 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_10*R_20 + Hz_11*R_10 - Hz_13*R_02 + Hz_14*R_01;
+        out[1 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_10*R_21 + Hz_11*R_11 + Hz_12*R_02 - Hz_14*R_00;
+        out[2 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_10*R_22 + Hz_11*R_12 - Hz_12*R_01 + Hz_13*R_00;
+        out[3 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_11*R_00 - Hz_13*R_12 + Hz_14*R_11 + Hz_9*R_20;
+        out[4 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_11*R_01 + Hz_12*R_12 - Hz_14*R_10 + Hz_9*R_21;
+        out[5 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_11*R_02 - Hz_12*R_11 + Hz_13*R_10 + Hz_9*R_22;
+        out[6 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_10*R_00 - Hz_13*R_22 + Hz_14*R_21 - Hz_9*R_10;
+        out[7 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_10*R_01 + Hz_12*R_22 - Hz_14*R_20 - Hz_9*R_11;
+        out[8 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_10*R_02 - Hz_12*R_21 + Hz_13*R_20 - Hz_9*R_12;
+        out[9 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_10*Pi1_z + Hz_11*Pi1_y + R_10*Vz_6 + R_11*Vz_7 + R_12*Vz_8 - R_20*Vz_3 - R_21*Vz_4 - R_22*Vz_5;
+        out[10 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_11*Pi1_x + Hz_9*Pi1_z - R_00*Vz_6 - R_01*Vz_7 - R_02*Vz_8 + R_20*Vz_0 + R_21*Vz_1 + R_22*Vz_2;
+        out[11 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_10*Pi1_x - Hz_9*Pi1_y + R_00*Vz_3 + R_01*Vz_4 + R_02*Vz_5 - R_10*Vz_0 - R_11*Vz_1 - R_12*Vz_2;
+        out[12 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_13*Pi2_z + Hz_14*Pi2_y + R_01*Vz_2 - R_02*Vz_1 + R_11*Vz_5 - R_12*Vz_4 + R_21*Vz_8 - R_22*Vz_7;
+        out[13 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_12*Pi2_z - Hz_14*Pi2_x - R_00*Vz_2 + R_02*Vz_0 - R_10*Vz_5 + R_12*Vz_3 - R_20*Vz_8 + R_22*Vz_6;
+        out[14 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_12*Pi2_y + Hz_13*Pi2_x + R_00*Vz_1 - R_01*Vz_0 + R_10*Vz_4 - R_11*Vz_3 + R_20*Vz_7 - R_21*Vz_6;
+        out[15 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_18;
+        out[16 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_19;
+        out[17 * F2BP_O5_RHS_VEC_BLOCK + k] = Hz_20;
+        out[18 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_15;
+        out[19 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_16;
+        out[20 * F2BP_O5_RHS_VEC_BLOCK + k] = -Hz_17;
+    }
+}
+
+/* n states through blocks of F2BP_O5_RHS_VEC_BLOCK (transposed in and out) */
+F2BP_O5_VEC_INLINE void f2bp_o5_rhs_sym_vec_run(long n, const double *restrict z,
+    const double *restrict p, double *restrict out)
+{
+    double zb[F2BP_O5_RHS_NIN * F2BP_O5_RHS_VEC_BLOCK];
+    double ob[F2BP_O5_RHS_NOUT * F2BP_O5_RHS_VEC_BLOCK];
+    long k0;
+    for (k0 = 0; k0 < n; k0 += F2BP_O5_RHS_VEC_BLOCK) {
+        const long m = n - k0 < F2BP_O5_RHS_VEC_BLOCK ? n - k0 : F2BP_O5_RHS_VEC_BLOCK;
+        long k;
+        int i;
+        for (k = 0; k < F2BP_O5_RHS_VEC_BLOCK; ++k) {
+            const double *restrict zk = z + (k0 + (k < m ? k : 0)) * F2BP_O5_RHS_NIN;
+            for (i = 0; i < F2BP_O5_RHS_NIN; ++i) {
+                zb[i * F2BP_O5_RHS_VEC_BLOCK + k] = zk[i];
+            }
+        }
+        f2bp_o5_rhs_sym_vec_block(zb, p, ob);
+        for (k = 0; k < m; ++k) {
+            double *restrict ok = out + (k0 + k) * F2BP_O5_RHS_NOUT;
+            for (i = 0; i < F2BP_O5_RHS_NOUT; ++i) {
+                ok[i] = ob[i * F2BP_O5_RHS_VEC_BLOCK + k];
+            }
+        }
+    }
+}
+
+#ifdef F2BP_O5_VEC_X86
+__attribute__((target("avx2")))
+static void f2bp_o5_rhs_sym_vec_avx2(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o5_rhs_sym_vec_run(n, z, p, out);
+}
+#endif
+
+void f2bp_o5_rhs_sym_vec_baseline(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+    f2bp_o5_rhs_sym_vec_run(n, z, p, out);
+}
+
+int f2bp_o5_rhs_sym_vec_isa(void)
+{
+#ifdef F2BP_O5_VEC_X86
+    return __builtin_cpu_supports("avx2") ? 2 : 0;
+#else
+    return 0;
+#endif
+}
+
+void f2bp_o5_rhs_sym_vec(long n, const double *restrict z, const double *restrict p,
+    double *restrict out)
+{
+#ifdef F2BP_O5_VEC_X86
+    if (__builtin_cpu_supports("avx2")) {
+        f2bp_o5_rhs_sym_vec_avx2(n, z, p, out);
+        return;
+    }
+#endif
+    f2bp_o5_rhs_sym_vec_baseline(n, z, p, out);
+}
+
+/* the entries of p f2bp_o5_rhs_sym takes as 0 (contract.reflection_zero_params(5)) */
+static const int f2bp_o5_rhs_sym_zero[104] = {
+    4, 5, 6, 8, 9, 10, 13, 14, 15, 17, 18, 19, 22, 23, 24, 26, 27, 28, 31, 32, 33, 35, 36,
+    37, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 50, 51, 53, 55, 56, 57, 58, 60, 62, 64, 65,
+    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87,
+    88, 89, 90, 91, 92, 93, 94, 96, 97, 99, 101, 102, 103, 104, 106, 108, 110, 111, 112,
+    113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130
+};
+
+/*
+ * f2bp_o5_rhs_auto: f2bp_o5_rhs_sym when every entry f2bp_o5_rhs_sym_zero of p is exactly 0 (a NaN
+ * is not), else f2bp_o5_rhs: the runtime's choice for the plain rhs at the same p
+ * (backends.select_system); the functions that evaluate the rhs first call it
+ */
+void f2bp_o5_rhs_auto(const double *restrict z, const double *restrict p, double *restrict out)
+{
+    int i;
+    for (i = 0; i < 104; ++i) {
+        if (p[f2bp_o5_rhs_sym_zero[i]] != 0.0) {
+            f2bp_o5_rhs(z, p, out);
+            return;
+        }
+    }
+    f2bp_o5_rhs_sym(z, p, out);
 }

@@ -73,6 +73,8 @@ __all__ = [
     "nparams",
     "output_block",
     "param_block",
+    "param_multi_indices",
+    "reflection_zero_params",
     "tide_block",
     "tide_offset",
 ]
@@ -249,6 +251,40 @@ def integral_offsets(order: int) -> tuple[int, int]:
     return PARAM_FIXED, PARAM_FIXED + n_integrals(order)
 
 
+def param_multi_indices(order: int) -> dict[int, tuple[int, int, int]]:
+    """The moment of the mass distribution each entry of p is built from, as the multi-index
+    ``(i, j, k)`` of ``mu[x^i y^j z^k]`` in its body's frame: ``T_ijk`` its own index; the
+    inertia tensor's slot (a, b) and the same slot of its inverse, ``e_a + e_b`` (for a != b,
+    ``I_ab = -mu[x_a x_b]``; a diagonal entry holds only even second moments, and the inverse
+    of a diagonal tensor is diagonal). G and the masses (degree 0) are left out."""
+    out: dict[int, tuple[int, int, int]] = {}
+    for name in ("I1", "I2", "I1_inv", "I2_inv"):
+        base = param_block(name).start
+        for a in range(3):
+            for b in range(3):
+                e = [0, 0, 0]
+                e[a] += 1
+                e[b] += 1
+                out[base + 3 * a + b] = (e[0], e[1], e[2])
+    k = PARAM_FIXED
+    for _body in (1, 2):
+        for n in range(3, order + 1):
+            for e3 in integral_indices(n):
+                out[k] = e3
+                k += 1
+    return out
+
+
+def reflection_zero_params(order: int) -> tuple[int, ...]:
+    """Entries of p that vanish when both bodies are symmetric under the three reflections
+    ``x_a -> -x_a`` of their body frames (ellipsoids and boxes in principal axes, any body with
+    its three mirror planes on its axes): a moment ``mu[x^i y^j z^k]`` with an odd exponent
+    changes sign under the reflection of that axis, so it is zero
+    (:func:`param_multi_indices`). The generated ``rhs_sym`` reads these entries as 0."""
+    return tuple(k for k, e in sorted(param_multi_indices(order).items())
+                 if any(x % 2 for x in e))
+
+
 #: the tide parameters of ``rhs_tidal``, appended to p (offsets relative to
 #: :func:`tide_offset`): Love numbers k2, lag angles (rad), radii of body 1 and body 2, and the
 #: width (rad/s) of the smooth sign at synchronous rotation (derivation/tides.py)
@@ -389,6 +425,13 @@ FUNCTIONS: dict[str, Function] = {
             (NSTATE_SENSITIVITY,),
             "ydot = [zdot, J Phi, 0 (1 + k), J S + dzdot/dp[:, sel]] for "
             "y = [z, Phi, k, sel (k), S (21 x k)]",
+        ),
+        Function(
+            "rhs_sym",
+            NSTATE,
+            (NSTATE,),
+            "zdot = {z, H} for reflection-symmetric bodies: the entries "
+            "reflection_zero_params(N) of p are taken as 0 (not read)",
         ),
     )
 }

@@ -31,12 +31,16 @@ from .. import contract
 from .environment import render_template
 from .kernels import Kernel, build_kernel, c_function_context, numpy_function_context
 from .naming import code_names
+from .specialise import fix_parameters, zero_symbols
 
 __all__ = [
     "CONTRACT_FUNCTIONS",
     "CONTRACT_HEADER",
     "DEFAULT_MAX_STATEMENTS",
     "NSTATE",
+    "RHS_AUTO",
+    "RHS_FAMILY",
+    "RHS_SYM",
     "Spec",
     "call_symbol",
     "function_nin",
@@ -66,7 +70,17 @@ CONTRACT_FUNCTIONS: dict[str, tuple[tuple[int, ...], str]] = {
 }
 #: the order-independent header written by :func:`render_contract`
 CONTRACT_HEADER = "f2bp_contract.h"
-_DERIVED = ("jacobian",)  # computed here from rhs when the spec does not give it
+#: the kernel specialised for reflection-symmetric bodies, built here from ``rhs`` (its
+#: parameters :func:`f2bp_sym.contract.reflection_zero_params` fixed to 0 before the CSE)
+RHS_SYM = "rhs_sym"
+#: the right-hand sides rendered by the same template code (batch and vectorised variants)
+RHS_FAMILY = ("rhs", RHS_SYM)
+#: C only (not in the contract): ``rhs_sym`` when p has exact zeros at every entry it takes
+#: as 0, else ``rhs`` (the rule of the runtime's ``backends.select_system``); the generated
+#: functions that evaluate the rhs first (``rhs_attitude``, ``rhs_variational``, ...) call it,
+#: so they run the kernel the runtime runs for the plain ``rhs`` at the same p
+RHS_AUTO = "rhs_auto"
+_DERIVED = ("jacobian", RHS_SYM)  # computed here from rhs when the spec does not give it
 #: contract functions a spec may leave out (they read the attitude-augmented state, or
 #: entries of p after the order's parameters: ``rhs_tidal``)
 _OPTIONAL = tuple(f.name for f in contract.FUNCTIONS.values()
@@ -473,12 +487,18 @@ def _kernels(spec: Spec, names: Mapping[sympy.Symbol, str]) -> list[Kernel]:
     taken |= {s.name for s, _ in spec.program}
     kernels = []
     for fname in _generated_functions(spec):
-        if fname == "jacobian" and fname not in spec.functions:
+        if fname == RHS_SYM and fname not in spec.functions:
+            zeros = zero_symbols(spec.params, spec.param_index,
+                                 contract.reflection_zero_params(spec.order))
+            prelude, exprs = fix_parameters(program_closure(spec, list(spec.functions["rhs"])),
+                                            list(spec.functions["rhs"]), zeros)
+        elif fname == "jacobian" and fname not in spec.functions:
             exprs = jacobian_expressions(spec)
+            prelude = program_closure(spec, exprs)
         else:
             exprs = list(spec.functions[fname])
+            prelude = program_closure(spec, exprs)
         shape, description = CONTRACT_FUNCTIONS.get(fname, ((len(exprs),), fname))
-        prelude = program_closure(spec, exprs)
         calls = tuple(
             (callee, spec.nin(callee),
              tuple(call_symbol(callee, k) for k in range(spec.nout(callee))))
@@ -490,7 +510,8 @@ def _kernels(spec: Spec, names: Mapping[sympy.Symbol, str]) -> list[Kernel]:
 
 
 def _generated_functions(spec: Spec) -> list[str]:
-    names = [f for f in CONTRACT_FUNCTIONS if f in spec.functions or f in _DERIVED]
+    names = [f for f in CONTRACT_FUNCTIONS
+             if f in spec.functions or (f in _DERIVED and "rhs" in spec.functions)]
     return names + [f for f in spec.functions if f not in CONTRACT_FUNCTIONS]
 
 
@@ -556,17 +577,27 @@ def render_order(
     ]
     np_functions = [numpy_function_context(k, inputs_index.get(k.name, state_index), param_index,
                                            names) for k in kernels]
+    # the C functions that evaluate the rhs first call rhs_auto (the kernel for p), NumPy rhs
+    c_rhs = RHS_AUTO if any(k.name == RHS_SYM for k in kernels) else "rhs"
+    for ctx in c_functions:
+        if ctx["name"] == RHS_SYM:
+            ctx["sym_zero"] = list(contract.reflection_zero_params(order))
+            ctx["auto_cname"] = f"{prefix}_{RHS_AUTO}"
+        for c in ctx["calls"]:
+            if c["name"] == "rhs":
+                c["cname"] = f"{prefix}_{c_rhs}"
     jac = next(k for k in kernels if k.name == "jacobian")
-    c_functions.append(variational_context(jac, prefix))
+    c_functions.append(variational_context(jac, prefix, c_rhs))
     np_functions.append(variational_context(jac, prefix))
     dense = next((k for k in kernels if k.name == contract.DENSE_PARAM_JACOBIAN), None)
     if dense is not None:
         for name in SENSITIVITY:
-            ctx = sensitivity_context(name, jac, dense, prefix, spec.nparams)
-            c_functions.append(ctx)
-            np_functions.append(ctx)
+            c_functions.append(sensitivity_context(name, jac, dense, prefix, spec.nparams,
+                                                   c_rhs))
+            np_functions.append(sensitivity_context(name, jac, dense, prefix, spec.nparams))
     for ctx in c_functions + np_functions:  # p = [p, p_extra entries] (rhs_tidal)
         ctx["p_extra"] = function_p_extra(ctx["name"])
+        ctx["rhs_family"] = ctx["name"] in RHS_FAMILY  # with the batched/vectorised variants
     # contract order (rhs_variational before the functions listed after it), then the others
     c_functions = _contract_ordered(c_functions)
     np_functions = _contract_ordered(np_functions)
@@ -590,13 +621,14 @@ def jacobian_sparsity(jacobian: Kernel) -> list[list[int]]:
     return [[j for j in range(n) if jacobian.outputs[i * n + j] != 0] for i in range(n)]
 
 
-def variational_context(jacobian: Kernel, prefix: str) -> dict[str, Any]:
+def variational_context(jacobian: Kernel, prefix: str, rhs: str = "rhs") -> dict[str, Any]:
     """Template context of ``rhs_variational`` (C and NumPy): ``ydot = [zdot, J Phi]`` for
     ``y = [z, Phi]`` (:data:`f2bp_sym.contract.VARIATIONAL_BLOCKS`), the linearised flow
     ``dPhi/dt = J(z) Phi`` with ``J`` the generated jacobian (Hairer, Norsett & Wanner,
     Solving ODEs I, Sec. I.14).  The generated code calls ``rhs`` and ``jacobian`` on z and
     multiplies in a loop over the structurally nonzero entries of J (``sparsity``: CSR row
-    pointers and column indices, from :func:`jacobian_sparsity`)."""
+    pointers and column indices, from :func:`jacobian_sparsity`); ``rhs``: the function it
+    evaluates zdot with (C: :data:`RHS_AUTO`)."""
     f = contract.FUNCTIONS[VARIATIONAL]
     rows = jacobian_sparsity(jacobian)
     rowptr = [0]
@@ -614,7 +646,7 @@ def variational_context(jacobian: Kernel, prefix: str) -> dict[str, Any]:
         "variational": {
             "n": n,
             "phi_offset": contract.PHI.start,
-            "rhs": f"{prefix}_rhs",
+            "rhs": f"{prefix}_{rhs}",
             "jacobian": f"{prefix}_jacobian",
             "rowptr": rowptr,
             "cols": cols,
@@ -647,7 +679,7 @@ def _contract_ordered(functions: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def sensitivity_context(name: str, jacobian: Kernel, dense: Kernel, prefix: str,
-                        nparams: int) -> dict[str, Any]:
+                        nparams: int, rhs: str = "rhs") -> dict[str, Any]:
     """Template context of ``param_jacobian`` or ``rhs_sensitivity`` (C and NumPy).
 
     ``param_jacobian`` copies the k selected columns of the dense ``d zdot/dp`` (the spec's
@@ -655,7 +687,8 @@ def sensitivity_context(name: str, jacobian: Kernel, dense: Kernel, prefix: str,
     variational system with the parameter sensitivities ``S = dz/dp_sel``:
     ``dS/dt = J(z) S + d zdot/dp[:, sel]``, ``S(t0) = 0`` (Hairer, Norsett & Wanner, Solving
     ODEs I, Sec. I.14, eq. (14.8)), the product over J's structurally nonzero entries
-    (:func:`jacobian_sparsity`) as in ``rhs_variational``."""
+    (:func:`jacobian_sparsity`) as in ``rhs_variational`` (``rhs``: the function zdot comes
+    from, C: :data:`RHS_AUTO`)."""
     f = contract.FUNCTIONS[name]
     n = contract.NSTATE
     if len(dense.outputs) != n * nparams:
@@ -682,7 +715,7 @@ def sensitivity_context(name: str, jacobian: Kernel, dense: Kernel, prefix: str,
             "prefix": prefix,
             "phi_offset": contract.PHI.start,
             "k_offset": contract.SENSITIVITY_BLOCKS[0].start,
-            "rhs": f"{prefix}_rhs",
+            "rhs": f"{prefix}_{rhs}",
             "jacobian": f"{prefix}_jacobian",
             "rowptr": rowptr,
             "cols": cols,

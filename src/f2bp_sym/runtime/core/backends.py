@@ -6,6 +6,15 @@
   ``f2bp_sym._generated``) with the integrator sources of ``csrc/``
   (:func:`~f2bp_sym.runtime.core.cbuild.library_inputs`); loaded with ctypes. The
   attitude-augmented right-hand side is the generated ``f2bp_o{N}_rhs_attitude``.
+* :func:`select_system` picks the C kernel of the system ``rhs`` for the parameters: the
+  specialised ``rhs_sym`` (generated with the entries
+  :func:`f2bp_sym.contract.reflection_zero_params` of p fixed to 0, fewer operations) when
+  all of them are exactly 0 in p, else the general ``rhs``, which stays the reference
+  (``$F2BP_SYM_KERNEL=general`` or ``kernel="general"`` forces it). The C backend's
+  ``evaluate("rhs", ...)`` and ``system_ptr`` (given p), hence the C integrators, go through
+  it; the generated C functions that evaluate the rhs first (``rhs_attitude``,
+  ``rhs_variational``, ...) apply the same rule in C (``f2bp_oN_rhs_auto``), so they agree
+  with the plain rhs bit for bit. The NumPy backend runs the general ``rhs``.
 * :func:`get_backend` returns a cached backend; ``"c"`` falls back to ``"numpy"`` with a one-line
   warning when no C compiler is available (a failing compilation is raised, never hidden).
 
@@ -20,6 +29,7 @@ import _thread
 import ctypes
 import importlib
 import importlib.util
+import os
 import warnings
 from types import ModuleType
 from typing import Any
@@ -35,11 +45,14 @@ from .steppers import CSRC
 __all__ = [
     "CBackend",
     "GeneratedCodeMissing",
+    "KERNELS",
+    "KERNEL_ENV",
     "NumpyBackend",
     "clear_backends",
     "evaluate",
     "get_backend",
     "resolve_params",
+    "select_system",
 ]
 
 
@@ -89,6 +102,52 @@ def evaluate(name: str, z: Any, p: Any, backend: str = "c") -> Any:
     public ``f2bp_sym.rhs`` etc.); output shape ``shape`` or (n, *``shape``)."""
     order, vec = resolve_params(p)
     return get_backend(order, backend).evaluate(name, z, vec)
+
+
+# --------------------------------------------------------------------------------------------
+# kernel choice
+# --------------------------------------------------------------------------------------------
+
+
+#: kernel choices of :func:`select_system`: ``"auto"`` (the specialised kernel when p allows
+#: it) or ``"general"`` (always the general one)
+KERNELS: tuple[str, ...] = ("auto", "general")
+#: environment variable with the default kernel choice (one of :data:`KERNELS`)
+KERNEL_ENV = "F2BP_SYM_KERNEL"
+#: systems with a kernel specialised for reflection-symmetric bodies
+_SPECIALISED = {"rhs": "rhs_sym"}
+_ZERO_ENTRIES: dict[int, np.ndarray] = {}
+
+
+def _zero_entries(order: int) -> np.ndarray:
+    idx = _ZERO_ENTRIES.get(order)
+    if idx is None:
+        idx = np.asarray(contract.reflection_zero_params(order), dtype=np.intp)
+        _ZERO_ENTRIES[order] = idx
+    return idx
+
+
+def select_system(name: str, order: int, p: Any, kernel: str | None = None) -> str:
+    """The generated function to run for the system ``name`` at the parameters ``p`` (one
+    vector, or one row per state): ``"rhs_sym"`` for ``name == "rhs"`` when every entry
+    :func:`f2bp_sym.contract.reflection_zero_params` ``(order)`` of p (of every row) is exactly 0
+    (both bodies symmetric under the reflections of their body frames), else ``name``.
+    ``kernel`` (default ``$F2BP_SYM_KERNEL``, else ``"auto"``): ``"general"`` always gives
+    ``name``. A pure function of p: call it again when p changes."""
+    mode = kernel if kernel is not None else os.environ.get(KERNEL_ENV) or "auto"
+    if mode not in KERNELS:
+        where = "kernel" if kernel is not None else f"${KERNEL_ENV}"
+        raise F2BPInputError(f"{where} must be one of {KERNELS}, got {mode!r}")
+    special = _SPECIALISED.get(name)
+    if special is None or mode == "general":
+        return name
+    v = np.asarray(p, dtype=np.float64)
+    idx = _zero_entries(order)
+    if v.shape[-1] < nparams(order):
+        raise F2BPInputError(f"p must have at least {nparams(order)} entries for order "
+                             f"{order}, got shape {v.shape}")
+    sel = v[..., idx]
+    return special if bool(np.all(sel == 0.0)) else name
 
 
 # --------------------------------------------------------------------------------------------
@@ -182,7 +241,8 @@ class NumpyBackend:
     def system_fn(self, name: str, p: np.ndarray):
         """``y -> ydot``: the generated right-hand side ``name`` (a system of
         :data:`f2bp_sym.contract.FUNCTIONS`: ``rhs``, ``rhs_attitude``, ``rhs_tidal`` at
-        ``p = [p, tide]``, ``rhs_solar``, ...) at the parameters ``p``."""
+        ``p = [p, tide]``, ``rhs_solar``, ...) at the parameters ``p`` (the NumPy backend
+        always runs the function named; ``rhs_sym`` only when asked for)."""
         fn = getattr(self.module, name)
         return lambda y: np.asarray(fn(y, p), dtype=np.float64)
 
@@ -242,25 +302,30 @@ class CBackend:
             self._batch[fname] = bfn
         # batches of rhs: the generated kernel vectorised across states (bit for bit the
         # scalar rhs; AVX2 chosen in C by the CPU's features); vec_isa: 2 AVX2, 0 baseline
-        try:
-            vec = getattr(self.lib, f"f2bp_o{N}_rhs_vec")
-            isa = getattr(self.lib, f"f2bp_o{N}_rhs_vec_isa")
-        except AttributeError:  # generated by an older template: the scalar loop
-            self.vec_isa = -1
-        else:
+        for fam in ("rhs", *_SPECIALISED.values()):
+            try:
+                vec = getattr(self.lib, f"f2bp_o{N}_{fam}_vec")
+                isa = getattr(self.lib, f"f2bp_o{N}_{fam}_vec_isa")
+            except AttributeError:  # generated by an older template: the scalar loop
+                continue
             vec.restype = None
             vec.argtypes = [_L, _VP, _VP, _VP]
             isa.restype = ctypes.c_int
             isa.argtypes = []
-            self._batch["rhs"] = vec
-            self.vec_isa = int(isa())
+            self._batch[fam] = vec
+            if fam == "rhs":
+                self.vec_isa = int(isa())
         self.rhs_ptr = self.system_ptr("rhs")
         self.potential_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_potential")
         self.rhs_attitude_ptr = self.system_ptr("rhs_attitude")
 
-    def system_ptr(self, name: str) -> int:
+    def system_ptr(self, name: str, p: Any = None) -> int:
         """Address of the generated C right-hand side ``name`` (``f2bp_oN_<name>``, an
-        ``f2bp_rhs_fn`` for the C steppers; ``name`` as in :meth:`NumpyBackend.system_fn`)."""
+        ``f2bp_rhs_fn`` for the C steppers; ``name`` as in :meth:`NumpyBackend.system_fn`);
+        given the parameters ``p`` (one vector or one row per state), the kernel
+        :func:`select_system` picks for them (``rhs``: ``rhs_sym`` when p allows it)."""
+        if p is not None:
+            name = select_system(name, self.order, p)
         return cabi.function_pointer(self.lib, f"f2bp_o{self.order}_{name}")
 
     #: (parameter array, ctypes pointer to its data) of the last read-only p (a Params vector)
@@ -283,6 +348,20 @@ class CBackend:
         self._p_last = (p, arg)  # keeps p (hence the memory arg points to) alive
         return arg
 
+    #: (read-only parameter vector, kernel setting, system, its kernel) of the last choice
+    _sel_last: tuple[np.ndarray, str | None, str, str] | None = None
+
+    def _selected(self, name: str, p: Any) -> str:
+        """:func:`select_system` for ``p``, remembered for the read-only vector seen last."""
+        mode = os.environ.get(KERNEL_ENV)
+        last = self._sel_last
+        if last is not None and last[0] is p and last[1] == mode and last[2] == name:
+            return last[3]
+        got = select_system(name, self.order, p)
+        if isinstance(p, np.ndarray) and not p.flags.writeable:
+            self._sel_last = (p, mode, name, got)
+        return got
+
     def evaluate(self, name: str, z: Any, p: np.ndarray) -> np.ndarray:
         spec = _function(name)
         if (type(z) is np.ndarray and z.dtype is _F64 and z.shape == (spec.nin,)
@@ -290,6 +369,8 @@ class CBackend:
             arr = z  # fast path: one state, already float64 and contiguous
         else:
             arr = _check_z(z, spec.nin)
+        if name in _SPECIALISED:
+            name = self._selected(name, p)
         parg = self._p_arg(p, spec.p_extra)
         if arr.ndim == 1:
             # ctypes buffers in and out: no numpy address look-ups (~1.5 us each)

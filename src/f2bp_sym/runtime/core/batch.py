@@ -194,7 +194,8 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
     be = backends.get_backend(order, "c")
     if be.name != "c":
         raise F2BPInputError("simulate_batch needs a C compiler (none found)")
-    fn = be.rhs_attitude_ptr if reconstruct else be.rhs_ptr
+    # rhs: the kernel for reflection-symmetric bodies when every row of p allows it
+    fn = be.rhs_attitude_ptr if reconstruct else be.system_ptr("rhs", prow)
     Y0 = np.concatenate([Z, np.tile(np.eye(3).ravel(), (M, 1))], axis=1) if reconstruct else Z
     setting = precision if method == "dop853" else sequence if method == "gbs" else None
     bs = BatchStepper(be.lib, fn, prow, Y0, t0, method=method, rtol=rtol_v, atol=atol_v,

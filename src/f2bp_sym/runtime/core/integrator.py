@@ -489,7 +489,11 @@ class Integrator:
                       splitting_order: int, precision: str, sequence: str):
         be, p = self._backend, self._pstep
         evs = self._events
+        # C rhs: the kernel specialised for p when it applies (rhs_sym), else the general one
         system = self._system(y0.size)
+        if be.name == "c":
+            system = backends.select_system(system, self._order, p)
+        self._kernel = system
         if be.name != "c":
             from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
 
@@ -521,6 +525,15 @@ class Integrator:
     @property
     def method(self) -> str:
         return self._method
+
+    @property
+    def kernel(self) -> str:
+        """The generated right-hand side this run integrates: ``"rhs_sym"`` (C backend, the
+        kernel for reflection-symmetric bodies,
+        :func:`~f2bp_sym.runtime.core.backends.select_system`) or the general ``"rhs"``,
+        ``"rhs_attitude"``, ``"rhs_variational"``, ... (these call the rhs kernel chosen by
+        the same rule in C)."""
+        return self._kernel
 
     @property
     def backend(self) -> str:
