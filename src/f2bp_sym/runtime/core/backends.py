@@ -266,6 +266,8 @@ class CBackend:
     #: instruction set of the batched rhs (``f2bp_oN_rhs_vec``): 2 AVX2, 0 the compiler flags'
     #: baseline, -1 the scalar loop (code generated without the vectorised kernel)
     vec_isa: int = -1
+    #: whether the library has the specialised kernels (``f2bp_oN_rhs_sym``) to choose from
+    has_sym: bool = False
 
     def __init__(self, order: int) -> None:
         self.order = order
@@ -315,6 +317,7 @@ class CBackend:
             self._batch[fam] = vec
             if fam == "rhs":
                 self.vec_isa = int(isa())
+        self.has_sym = all(name in self._fn for name in _SPECIALISED.values())
         self.rhs_ptr = self.system_ptr("rhs")
         self.potential_ptr = cabi.function_pointer(self.lib, f"f2bp_o{N}_potential")
         self.rhs_attitude_ptr = self.system_ptr("rhs_attitude")
@@ -325,8 +328,13 @@ class CBackend:
         given the parameters ``p`` (one vector or one row per state), the kernel
         :func:`select_system` picks for them (``rhs``: ``rhs_sym`` when p allows it)."""
         if p is not None:
-            name = select_system(name, self.order, p)
+            name = self.select(name, p)
         return cabi.function_pointer(self.lib, f"f2bp_o{self.order}_{name}")
+
+    def select(self, name: str, p: Any) -> str:
+        """The function this backend runs for the system ``name`` at ``p``:
+        :func:`select_system` when the library has the specialised kernels, else ``name``."""
+        return select_system(name, self.order, p) if self.has_sym else name
 
     #: (parameter array, ctypes pointer to its data) of the last read-only p (a Params vector)
     _p_last: tuple[np.ndarray, ctypes.c_void_p] | None = None
@@ -357,7 +365,7 @@ class CBackend:
         last = self._sel_last
         if last is not None and last[0] is p and last[1] == mode and last[2] == name:
             return last[3]
-        got = select_system(name, self.order, p)
+        got = self.select(name, p)
         if isinstance(p, np.ndarray) and not p.flags.writeable:
             self._sel_last = (p, mode, name, got)
         return got

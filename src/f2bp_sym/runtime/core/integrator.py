@@ -492,7 +492,7 @@ class Integrator:
         # C rhs: the kernel specialised for p when it applies (rhs_sym), else the general one
         system = self._system(y0.size)
         if be.name == "c":
-            system = backends.select_system(system, self._order, p)
+            system = be.select(system, p)
         self._kernel = system
         if be.name != "c":
             from .fallback import ScipyDop853  # noqa: PLC0415 - SciPy only without a compiler
