@@ -17,6 +17,7 @@ from f2bp_sym import contract, simulate
 from f2bp_sym.runtime.app import cli
 from f2bp_sym.runtime.app.output import load_run
 from f2bp_sym.runtime.app.scenario import load_scenario
+from f2bp_sym.runtime.core import backends
 
 OVERRIDES = {"time.duration": 1.0, "time.unit": "orbits", "time.n_outputs": 11,
              "time.outputs_per_orbit": None, "time.output_step": None}
@@ -70,8 +71,12 @@ def test_run_file_sensitivities_match_central_differences(stm_run):
             assert err < 2e-5, (rec["sensitivity_names"][k], b.name, err)  # FD: ~2e-6
 
 
-def test_run_file_stm_column_matches_central_differences(stm_run):
+def test_run_file_stm_column_matches_central_differences(stm_run, monkeypatch):
     rec, _ = stm_run
+    # the differences of the plain runs through the general (reference) kernel: their noise
+    # floor here is the torques' round-off (3-5e-13 of their size in either kernel, against a
+    # 40-digit evaluation), which the 1e-7 bound below was set with
+    monkeypatch.setenv(backends.KERNEL_ENV, "general")
     scen = load_scenario("didymos", overrides=OVERRIDES)
     z0, p, t_eval, kw = scen.build()
     kw = dict(kw, reconstruct=False)
