@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
+TARGET_ERR = 1e-11  # the accuracy of the comparison (final-state error)
 TARGET_EQUAL = 0.5  # f2bp's fastest wall at <= 1e-11 over heyoka's fastest
 
 
@@ -45,11 +46,35 @@ def equal_accuracy_rows(hb: dict[str, Any]) -> list[list[str]]:
             f"f2bp takes {f['nsteps']} steps against heyoka's {h['nsteps']} Taylor steps "
             f"(order {h.get('order', '?')}): per step f2bp costs "
             f"{f['wall'] / max(f['nsteps'], 1) * 1e6:.1f} us, heyoka "
-            f"{h['wall'] / max(h['nsteps'], 1) * 1e6:.1f} us")
+            f"{h['wall'] / max(h['nsteps'], 1) * 1e6:.1f} us" + _step_limits(res))
         rows.append([target, f"{fs}; {h['label']}: {_g(h['wall'])} s, {h['nsteps']} "
                      f"steps (err {_g(h['err'])}); f2bp/heyoka = {_g(ratio)} (in turns)",
                      _yes(met), lim])
     return rows
+
+
+def _step_limits(res: dict[str, Any]) -> str:
+    """Why f2bp's methods need their step counts in this set-up, from the sweep's rows: gbs
+    (Romberg) landing on the outputs, the odex sequence's accuracy floor, dop853's steps."""
+    rows, nout = res["rows"], res.get("nout")
+    out = []
+    gbs = [r for r in rows if r["method"] == "f2bp gbs" and r["err"] <= TARGET_ERR]
+    if gbs and nout:
+        g = min(gbs, key=lambda r: r["wall"])
+        if g["nsteps"] >= 0.9 * (nout - 1):
+            out.append(f"gbs (Romberg) lands on the {nout - 1} output intervals ({g['nsteps']} "
+                       "steps): its dense output (degree <= 7) is not within the tolerance "
+                       "over its natural steps")
+    odex = [r for r in rows if r["method"] == "f2bp gbs-odex"]
+    if odex:
+        o = min(odex, key=lambda r: r["err"])
+        out.append(f"gbs-odex (steps independent of the outputs) reaches at best {o['err']:.2g} "
+                   f"({o['label']}, {o['nsteps']} steps, {o['wall']:.3g} s)")
+    dop = [r for r in rows if r["method"] == "f2bp dop853" and r["err"] <= TARGET_ERR]
+    if dop:
+        d = min(dop, key=lambda r: r["wall"])
+        out.append(f"dop853 (order 8) needs {d['nsteps']} steps ({d['wall']:.3g} s)")
+    return "; " + "; ".join(out) if out else ""
 
 
 def _best(ns: dict[str, float], peer: str, *words: str) -> tuple[str, float] | None:
@@ -65,7 +90,10 @@ def rhs_rows(hb: dict[str, Any]) -> list[list[str]]:
     rows = []
     for row in hb.get("rhs", []):
         o, ns = row["order"], row["ns_per_state"]
-        f = _best(ns, "f2bp")
+        # the kernel the runtime runs for these parameters (f2bp_sym.rhs, the integrators)
+        kernel = row.get("runtime_kernel", "rhs")
+        label = "f2bp C rhs, sym kernel" if kernel == "rhs_sym" else "f2bp C rhs"
+        f = (label, ns[label]) if label in ns else _best(ns, "f2bp")
         hp, hc = _best(ns, "heyoka", "par[]"), _best(ns, "heyoka", "constants")
         target = (f"batched RHS per state <= 0.5x heyoka cfunc (p as par[]) and <= heyoka "
                   f"cfunc with p as constants (issue 15), order {o}")
@@ -76,7 +104,8 @@ def rhs_rows(hb: dict[str, Any]) -> list[list[str]]:
         r_par = f[1] / hp[1]
         r_con = f[1] / hc[1] if hc else None
         met = r_par <= 0.5 and (r_con is None or r_con <= 1.0)
-        rows.append([target, f"{f[0]} {f[1]:.0f} ns vs {hp[0]} {hp[1]:.0f} ns ({r_par:.2f}x)"
+        rows.append([target, f"{f[0]} (the kernel the runtime picks here: {kernel}) "
+                     f"{f[1]:.0f} ns vs {hp[0]} {hp[1]:.0f} ns ({r_par:.2f}x)"
                      + (f" and {hc[0]} {hc[1]:.0f} ns ({r_con:.2f}x)" if hc else ""),
                      _yes(met), "" if met else "see section 8 and docs/performance.md"])
     return rows

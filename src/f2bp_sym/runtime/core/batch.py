@@ -17,6 +17,12 @@ but the stage evaluations of all the states stepping are done in one call of the
 kernel (the same values bit for bit, so still the bytes of ``simulate``).  gbs, rk4,
 ``reconstruct`` (no vectorised ``rhs_attitude``) and ``lockstep=False`` step the states one
 after the other (:attr:`BatchSolution.path` says which ran).
+
+One rhs kernel runs for the whole batch: the kernel for reflection-symmetric bodies
+(``rhs_sym``) when every row of P allows it, else the general one.  So the bitwise identity
+with ``simulate`` holds when all rows or none allow it (ensembles of one body model); in a batch
+that mixes both, the symmetric rows run the general kernel (``simulate`` would run ``rhs_sym``)
+and differ from ``simulate`` at round-off level.
 """
 
 from __future__ import annotations
@@ -207,12 +213,14 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
     be = backends.get_backend(order, "c")
     if be.name != "c":
         raise F2BPInputError("simulate_batch needs a C compiler (none found)")
-    fn = be.rhs_attitude_ptr if reconstruct else be.rhs_ptr
+    # rhs: the kernel for reflection-symmetric bodies when every row of p allows it
+    fn = be.rhs_attitude_ptr if reconstruct else be.system_ptr("rhs", prow)
     Y0 = np.concatenate([Z, np.tile(np.eye(3).ravel(), (M, 1))], axis=1) if reconstruct else Z
     setting = precision if method == "dop853" else sequence if method == "gbs" else None
     if not isinstance(lockstep, bool):
         raise F2BPInputError(f"lockstep must be True or False, got {lockstep!r}")
-    vec_fn = getattr(be, "rhs_vecp_ptr", None) if (
+    # the lockstep stages: the vectorised form of the same kernel as fn (bit for bit)
+    vec_fn = be.vecp_ptr(prow) if (
         lockstep and method == "dop853" and not reconstruct) else None
     bs = BatchStepper(be.lib, fn, prow, Y0, t0, method=method, rtol=rtol_v, atol=atol_v,
                       h=h or 0.0, setting=setting, events=events if events[0:1] and

@@ -157,8 +157,9 @@ class _Batch:
         order = backends.resolve_params(runs[0].params)[0]
         be = backends.get_backend(order, "c")
         self.backend = be.name
-        fn = be.rhs_attitude_ptr if attitude else be.rhs_ptr
         P = np.stack([backends.resolve_params(r.params)[1] for r in runs])
+        # the kernel of the per-sample path (Integrator): rhs_sym when every row allows it
+        fn = be.rhs_attitude_ptr if attitude else be.system_ptr("rhs", P)
         Y0 = np.stack([np.concatenate([r.z0, np.eye(3).ravel()]) if attitude else r.z0
                        for r in runs])
         t0 = np.array([float(r.t_eval[0]) for r in runs])
@@ -169,8 +170,7 @@ class _Batch:
                                  for a in atol])
         events = [list(r.events) for r in runs] if runs[0].events else None
         # dop853 without attitude: the samples stepped in lockstep through the vectorised rhs
-        vec_fn = getattr(be, "rhs_vecp_ptr", None) if method == "dop853" and not attitude \
-            else None
+        vec_fn = be.vecp_ptr(P) if method == "dop853" and not attitude else None
         self.bs = BatchStepper(be.lib, fn, P, Y0, t0, method=method, rtol=rtol, atol=atol_arg,
                                setting="auto" if method == "dop853" else "romberg",
                                events=events, vec_fn=vec_fn)
