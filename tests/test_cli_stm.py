@@ -17,7 +17,6 @@ from f2bp_sym import contract, simulate
 from f2bp_sym.runtime.app import cli
 from f2bp_sym.runtime.app.output import load_run
 from f2bp_sym.runtime.app.scenario import load_scenario
-from f2bp_sym.runtime.core import backends
 
 OVERRIDES = {"time.duration": 1.0, "time.unit": "orbits", "time.n_outputs": 11,
              "time.outputs_per_orbit": None, "time.output_step": None}
@@ -71,15 +70,14 @@ def test_run_file_sensitivities_match_central_differences(stm_run):
             assert err < 2e-5, (rec["sensitivity_names"][k], b.name, err)  # FD: ~2e-6
 
 
-def test_run_file_stm_column_matches_central_differences(stm_run, monkeypatch):
+def test_run_file_stm_column_matches_central_differences(stm_run):
     rec, _ = stm_run
-    # the differences of the plain runs through the general (reference) kernel: their noise
-    # floor here is the torques' round-off (3-5e-13 of their size in either kernel, against a
-    # 40-digit evaluation), which the 1e-7 bound below was set with
-    monkeypatch.setenv(backends.KERNEL_ENV, "general")
     scen = load_scenario("didymos", overrides=OVERRIDES)
     z0, p, t_eval, kw = scen.build()
-    kw = dict(kw, reconstruct=False)
+    # the plain runs at 1e-14, not the scenario's 1e-12: at 1e-12 their step-size choices
+    # jitter with the perturbation by ~1e-12 / 1e-5 = 1e-7 of the difference quotient (6e-7
+    # seen in Pi1), the bound below; at 1e-14 what is left is the STM's own error (~4e-9)
+    kw = dict(kw, reconstruct=False, rtol=1e-14, atol=1e-14)
     j = contract.block("P").start  # moving P_x: the orbit's energy and eccentricity change
     h = 1e-5 * np.max(np.abs(z0[contract.block("P").slice]))
     zp, zm = z0.copy(), z0.copy()
@@ -90,7 +88,7 @@ def test_run_file_stm_column_matches_central_differences(stm_run, monkeypatch):
     for b in contract.STATE_BLOCKS:
         scale = np.max(np.abs(fd[b.slice])) + 1e-300
         err = np.max(np.abs(got[b.slice] - fd[b.slice])) / scale
-        assert err < 1e-7, (b.name, err)  # FD truncation and rounding: ~6e-9
+        assert err < 1e-7, (b.name, err)  # the STM (1e-12) against these differences: ~1e-8
 
 
 def test_run_file_chaos_indicators_follow_their_definition(stm_run):
