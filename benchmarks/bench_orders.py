@@ -103,27 +103,36 @@ def run(orders: list[int], n_states: int, quick: bool) -> dict[str, Any]:
         backends.get_backend(order, "c")  # compiles (or loads from the cache) the library
         row["library_s"] = time.perf_counter() - t0
         zc = np.ascontiguousarray(Z)
-        fb.rhs(zc, p, backend="c")  # warm
-        tb = bc.time_calls(lambda p=p, zc=zc: fb.rhs(zc, p, backend="c"),
-                           repeat=3 if quick else 9)
-        row["rhs_ns_per_state"] = tb.best / n_states * 1e9
-        row["rhs_ns_median"] = tb.median / n_states * 1e9
-        # the same program one state at a time (f2bp_oN_rhs_batch), in turns with the batched
-        # rhs above (the vectorised kernel f2bp_oN_rhs_vec)
+        # the general kernel (the program whose operations are counted): the vectorised
+        # f2bp_oN_rhs_vec, its scalar loop f2bp_oN_rhs_batch, and the kernel for
+        # reflection-symmetric bodies f2bp_oN_rhs_sym_vec (what f2bp_sym.rhs runs for these
+        # ellipsoid parameters), called directly and timed in turns
         be = backends.get_backend(order, "c")
         if isinstance(be, backends.CBackend):
             pv = np.ascontiguousarray(p.vector, dtype=np.float64)
             out = np.empty_like(zc)
-            cfn = getattr(be.lib, f"f2bp_o{order}_rhs_batch")
             args = (ctypes.c_long(n_states), ctypes.c_void_p(zc.ctypes.data),
                     ctypes.c_void_p(pv.ctypes.data), ctypes.c_void_p(out.ctypes.data))
-            tims = bc.time_interleaved({"vec": lambda pv=pv, zc=zc: fb.rhs(zc, pv, backend="c"),
-                                        "scalar": lambda cfn=cfn, args=args, out=out: cfn(*args)},
-                                       3 if quick else 9)
-            row["rhs_ns_per_state"] = min(row["rhs_ns_per_state"],
-                                          tims["vec"].best / n_states * 1e9)
+            fns = {}
+            for key, sym in (("vec", "rhs_vec"), ("scalar", "rhs_batch"),
+                             ("sym", "rhs_sym_vec")):
+                if hasattr(be.lib, f"f2bp_o{order}_{sym}"):
+                    cfn = getattr(be.lib, f"f2bp_o{order}_{sym}")
+                    fns[key] = lambda cfn=cfn, args=args: cfn(*args)
+            tims = bc.time_interleaved(fns, 3 if quick else 9)
+            row["rhs_ns_per_state"] = tims["vec"].best / n_states * 1e9
+            row["rhs_ns_median"] = tims["vec"].median / n_states * 1e9
             row["rhs_scalar_ns_per_state"] = tims["scalar"].best / n_states * 1e9
+            if "sym" in tims:
+                row["rhs_sym_ns_per_state"] = tims["sym"].best / n_states * 1e9
+            row["runtime_kernel"] = be.select("rhs", pv)
             row["rhs_vec_isa"] = be.vec_isa
+        else:  # no compiler: the NumPy fallback through the public function
+            fb.rhs(zc, p, backend="c")  # warm
+            tb = bc.time_calls(lambda p=p, zc=zc: fb.rhs(zc, p, backend="c"),
+                               repeat=3 if quick else 9)
+            row["rhs_ns_per_state"] = tb.best / n_states * 1e9
+            row["rhs_ns_median"] = tb.median / n_states * 1e9
         rows.append(row)
         bc.log(f"  order {order}: export {row['export_s']:.1f} s, render {row['render_s']:.1f} s, "
                f"compile {row['compile_s']:.1f} s, rhs {row['ops'].get(f'f2bp_o{order}_rhs')} "

@@ -50,10 +50,14 @@ def _targets(R: dict[str, Any]) -> str:
         if h is not None:
             ratio = _ns(c, n) / _ns(h, n)
             sl = _rhs_row(r1, "c_scalar")
-            lim = (f"Generated C: {c.get('c_ops', '?')} ops per state (the order-2 potential "
-                   f"program and zdot = B(z) grad H, one SymPy CSE), vectorised across states "
-                   f"(`f2bp_o2_rhs_vec`: blocks of 4 states in structure-of-arrays form, the "
-                   f"AVX2 instance chosen at run time"
+            kern = c.get("c_kernel", "rhs")
+            lim = (f"Generated C: {c.get('c_ops', '?')} ops per state (`f2bp_o2_{kern}`, the "
+                   f"kernel the runtime runs for these parameters: the order-2 potential "
+                   f"program and zdot = B(z) grad H, one SymPy CSE"
+                   + (", with the parameters that vanish for reflection-symmetric bodies "
+                      "fixed to 0" if kern == "rhs_sym" else "")
+                   + f"), vectorised across states (`f2bp_o2_{kern}_vec`: blocks of 4 states "
+                   f"in structure-of-arrays form, the AVX2 instance chosen at run time"
                    + (f"; the scalar loop costs {_ns(sl, n):.0f} ns/state" if sl else "")
                    + f"); heyoka (given the same "
                    f"program statement by statement): {h['ops']['total']} ops in its "
@@ -710,6 +714,8 @@ def _orders(r5: dict[str, Any]) -> str:
                      _fmt_ns(r.get("rhs_scalar_ns_per_state")),
                      _per_op(r["rhs_ns_per_state"], ops.get(f"f2bp_o{o}_rhs")),
                      _per_op(r.get("rhs_scalar_ns_per_state"), ops.get(f"f2bp_o{o}_rhs")),
+                     ops.get(f"f2bp_o{o}_rhs_sym", "-"), _fmt_ns(r.get("rhs_sym_ns_per_state")),
+                     r.get("runtime_kernel", "-"),
                      f"{r['export_s']:.1f}", f"{r['render_s']:.1f}",
                      "**failed**" if r.get("compile_error") else f"{r['compile_s']:.1f}",
                      r["c_lines"], "yes" if r["identical"] else "**no**"])
@@ -720,14 +726,19 @@ def _orders(r5: dict[str, Any]) -> str:
             "NumPy), compile = `" + (r5["rows"][0].get("compile_cmd") or "") + "` of the "
             "order's C file alone. 'RHS' is the batched `rhs` (the generated kernel vectorised "
             "across states, `f2bp_oN_rhs_vec`), 'scalar loop' the same program one state at a "
-            "time (`f2bp_oN_rhs_batch`), timed in turns; ns/op = ns/state over the rhs "
-            "operations. 'direct terms' counts the terms of a direct double sum over "
+            "time (`f2bp_oN_rhs_batch`), 'sym' the kernel for reflection-symmetric bodies "
+            "(`f2bp_oN_rhs_sym_vec`, the rhs program with the parameters that vanish for such "
+            "bodies fixed to 0 before the CSE), all three called directly and timed in turns; "
+            "'runtime kernel' is the one `f2bp_sym.rhs` and the integrators run for these "
+            "parameters; ns/op = ns/state over the general rhs operations. 'direct terms' "
+            "counts the terms of a direct double sum over "
             "the multi-index pairs of the expansion (each an R-polynomial of degree |b| times "
             "the integrals; it grows roughly like N^12): what a generator that expands the "
             "potential fully would print.\n\n"
             + _table(["order", "rhs ops", "jacobian ops", "potential ops", "direct terms",
                       "RHS ns/state", "vs order 2", "scalar loop ns/state",
-                      "ns/op", "scalar ns/op", "export (s)", "render (s)", "compile (s)",
+                      "ns/op", "scalar ns/op", "sym ops", "sym ns/state", "runtime kernel",
+                      "export (s)", "render (s)", "compile (s)",
                       "C lines", "identical to generated/"], rows) + "\n")
 
 

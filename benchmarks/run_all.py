@@ -22,6 +22,7 @@ import sys
 import time
 import traceback
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -73,6 +74,19 @@ def _fill_from(R: dict, previous: Path, keys: dict[str, str], ran: str) -> str:
             "one run that measured it.")
     return "".join(taken)
 
+
+
+def label_rhs_kernel(r1: dict[str, Any], setup: bc.Setup) -> None:
+    """Section 1's C row: the kernel ``f2bp_sym.rhs`` runs for the setup's parameters
+    (``rhs_sym`` for reflection-symmetric bodies, else ``rhs``) and its operation count."""
+    import bench_derive
+
+    from f2bp_sym.runtime.core import backends
+
+    kernel = backends.select_system("rhs", 2, list(setup.params.vector))
+    ops = {o["function"]: o["ops"] for o in bench_derive.operation_counts()}
+    r1["rows"][0]["c_kernel"] = kernel
+    r1["rows"][0]["c_ops"] = ops.get(f"f2bp_o2_{kernel}")
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
@@ -134,8 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         setup = bc.didymos(10)
         out = bench_rhs.run(setup, 2_000 if a.quick else 100_000, hy, quick=a.quick,
                             native=not a.no_native)
-        ops = {o["function"]: o["ops"] for o in bench_derive.operation_counts()}
-        out["rows"][0]["c_ops"] = ops.get("f2bp_o2_rhs")
+        label_rhs_kernel(out, setup)
         return out
 
     def s2():
