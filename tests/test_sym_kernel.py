@@ -198,8 +198,11 @@ def test_evaluate_rhs_goes_through_the_choice(order, monkeypatch):
         yv = np.concatenate([z[0], np.eye(contract.NSTATE).ravel()])
         np.testing.assert_array_equal(
             be.evaluate("rhs_variational", yv, p.vector)[:contract.NSTATE], ref[0])
+    # kernel="general" (the equilibrium solver's zdot): the general program whatever p allows
+    general_before = backends.evaluate("rhs", z, sym_p, kernel="general")
     monkeypatch.setenv(backends.KERNEL_ENV, "general")
     np.testing.assert_array_equal(fb.rhs(z, sym_p), be.evaluate("rhs", z, np.array(sym_p.vector)))
+    np.testing.assert_array_equal(general_before, fb.rhs(z, sym_p))
     assert not np.array_equal(be.evaluate("rhs_sym", z, sym_p.vector), fb.rhs(z, sym_p)), \
         "the two kernels should differ in round-off somewhere (else this test checks nothing)"
 

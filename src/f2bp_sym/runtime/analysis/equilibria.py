@@ -146,7 +146,7 @@ def mean_motion(z: np.ndarray, p: Params, backend: str = "c") -> float:
 
 def scaled_residual(z: np.ndarray, p: Params, backend: str = "c") -> tuple[float, float]:
     """``(max |zdot_i| / (s_i n), max |zdot_i|)`` at z (see :class:`RelativeEquilibrium`)."""
-    f = backends.evaluate("rhs", z, p, backend)
+    f = backends.evaluate("rhs", z, p, backend, kernel="general")
     n = mean_motion(z, p, backend)
     return float(np.max(np.abs(f) / (state_scales(z) * n))), float(np.max(np.abs(f)))
 
@@ -188,7 +188,10 @@ def relative_equilibrium(p: Params, separation: float, kind: str = "doubly_synch
     it = polish = 0
     while it < max_iter:
         it += 1
-        f = backends.evaluate("rhs", z, p, backend)
+        # zdot from the program of the generated jacobian (not rhs_sym): the equilibrium and
+        # its linearisation must come from one program, or a zero mode of a symmetry (an
+        # axisymmetric body) is off by the kernels' round-off and reads as hyperbolic
+        f = backends.evaluate("rhs", z, p, backend, kernel="general")
         J = backends.evaluate("jacobian", z, p, backend)
         n = mean_motion(z, p, backend)
         sz = state_scales(z) * n

@@ -96,12 +96,17 @@ def resolve_params(p: Any) -> tuple[int, np.ndarray]:
     return params.order, params.vector
 
 
-def evaluate(name: str, z: Any, p: Any, backend: str = "c") -> Any:
+def evaluate(name: str, z: Any, p: Any, backend: str = "c", kernel: str | None = None) -> Any:
     """One generated function (``name`` in :data:`f2bp_sym.contract.FUNCTIONS`) at one state
     (``nin``,) or a batch (n, ``nin``) for a :class:`Params` or a raw parameter vector (the
-    public ``f2bp_sym.rhs`` etc.); output shape ``shape`` or (n, *``shape``)."""
+    public ``f2bp_sym.rhs`` etc.); output shape ``shape`` or (n, *``shape``). ``kernel``
+    ``"general"``: the general program even where :func:`select_system` would pick a
+    specialised one (for results that must come from the program of the generated jacobian)."""
     order, vec = resolve_params(p)
-    return get_backend(order, backend).evaluate(name, z, vec)
+    be = get_backend(order, backend)
+    if kernel == "general" and isinstance(be, CBackend):
+        return be.evaluate(name, z, vec, general=True)
+    return be.evaluate(name, z, vec)
 
 
 # --------------------------------------------------------------------------------------------
@@ -385,14 +390,14 @@ class CBackend:
             self._sel_last = (p, mode, name, got)
         return got
 
-    def evaluate(self, name: str, z: Any, p: np.ndarray) -> np.ndarray:
+    def evaluate(self, name: str, z: Any, p: np.ndarray, general: bool = False) -> np.ndarray:
         spec = _function(name)
         if (type(z) is np.ndarray and z.dtype is _F64 and z.shape == (spec.nin,)
                 and z.flags.c_contiguous):
             arr = z  # fast path: one state, already float64 and contiguous
         else:
             arr = _check_z(z, spec.nin)
-        if name in _SPECIALISED:
+        if name in _SPECIALISED and not general:
             name = self._selected(name, p)
         parg = self._p_arg(p, spec.p_extra)
         if arr.ndim == 1:
