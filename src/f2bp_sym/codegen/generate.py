@@ -31,7 +31,7 @@ from .. import contract
 from .environment import render_template
 from .kernels import Kernel, build_kernel, c_function_context, numpy_function_context
 from .naming import code_names
-from .specialise import fix_parameters, zero_symbols
+from .specialise import closure, fix_parameters, zero_symbols
 
 __all__ = [
     "CONTRACT_FUNCTIONS",
@@ -458,16 +458,8 @@ def jacobian_expressions(spec: Spec) -> list[sympy.Expr]:
 
 def program_closure(spec: Spec, exprs: Sequence[sympy.Expr]) -> list[tuple[sympy.Symbol,
                                                                          sympy.Expr]]:
-    """The program statements ``exprs`` depend on, in program order."""
-    defined = {sym: k for k, (sym, _) in enumerate(spec.program)}
-    keep: set[int] = set()
-    stack = [x for e in exprs for x in e.free_symbols if x in defined]
-    while stack:
-        k = defined[stack.pop()]
-        if k not in keep:
-            keep.add(k)
-            stack.extend(x for x in spec.program[k][1].free_symbols if x in defined)
-    return [spec.program[k] for k in sorted(keep)]
+    """The statements of ``spec.program`` that ``exprs`` depend on, in program order."""
+    return closure(spec.program, exprs)
 
 
 def _extra_inputs(spec: Spec) -> list[sympy.Symbol]:

@@ -15,7 +15,7 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import sympy
 
-__all__ = ["fix_parameters", "zero_symbols"]
+__all__ = ["closure", "fix_parameters", "zero_symbols"]
 
 Statement = tuple[sympy.Symbol, sympy.Expr]
 
@@ -53,11 +53,12 @@ def fix_parameters(
         if new.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
             raise ValueError(f"output {k}: fixing parameters gives {new}")
         outs.append(new)
-    return _closure(kept, outs), outs
+    return closure(kept, outs), outs
 
 
-def _closure(program: Sequence[Statement], exprs: Sequence[sympy.Expr]) -> list[Statement]:
-    """The statements ``exprs`` depend on, in program order."""
+def closure(program: Sequence[Statement], exprs: Sequence[sympy.Expr]) -> list[Statement]:
+    """The statements of the straight-line ``program`` that ``exprs`` depend on (directly or
+    through other statements), in program order."""
     defined = {sym: k for k, (sym, _) in enumerate(program)}
     keep: set[int] = set()
     stack = [x for e in exprs for x in e.free_symbols if x in defined]
