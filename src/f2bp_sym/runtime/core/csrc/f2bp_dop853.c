@@ -202,35 +202,31 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y)
 }
 
 /* y1 = y + h sum_{j < s} a_sj k_j; per component the sum runs over j ascending from 0.0
- * (the nonzero a_sj only), accumulated in y1 stage by stage so that the loops over the
- * components are contiguous (the compiler vectorises them; the same operations in the same
- * order per component as a sum taken component by component) */
-static void dop_stage_arg(long n, const double *restrict y, double h, const double *restrict k,
-                          int s, double *restrict y1)
+ * (the nonzero a_sj only).  Called with a constant s (dop_stage_arg below), so that the loop
+ * over j unrolls with its coefficients folded in and the sum stays in a register: the loop
+ * over the components then vectorises with each component's operations those of a sum taken
+ * component by component, in the same order. */
+static inline void dop_stage_arg_s(long n, const double *restrict y, double h,
+                                   const double *restrict k, int s, double *restrict y1)
 {
     long i;
     int j;
     for (i = 0; i < n; ++i) {
-        y1[i] = 0.0;
-    }
-    for (j = 0; j < s; ++j) {
-        const double a = DOP_A[s][j];
-        const double *restrict kj = k + j * n;
-        if (a == 0.0) {
-            continue;
+        double acc = 0.0;
+        for (j = 0; j < s; ++j) {
+            if (DOP_A[s][j] != 0.0) {
+                acc += DOP_A[s][j] * k[j * n + i];
+            }
         }
-        for (i = 0; i < n; ++i) {
-            y1[i] += a * kj[i];
-        }
-    }
-    for (i = 0; i < n; ++i) {
-        y1[i] = y[i] + h * y1[i];
+        y1[i] = y[i] + h * acc;
     }
 }
 
-/* compensated: y1 = y + (ylo + h (c_s k_0 + sum_{0 < j < s} a_sj (k_j - k_0))), s = 1..11 */
-static void dop_stage_arg_comp(long n, const double *y, const double *ylo, double h,
-                               const double *k, int s, double *y1)
+/* compensated: y1 = y + (ylo + h (c_s k_0 + sum_{0 < j < s} a_sj (k_j - k_0))), s = 1..11
+ * (constant s as above) */
+static inline void dop_stage_arg_comp_s(long n, const double *restrict y,
+                                        const double *restrict ylo, double h,
+                                        const double *restrict k, int s, double *restrict y1)
 {
     long i;
     int j;
@@ -249,6 +245,42 @@ static void dop_stage_arg_comp(long n, const double *y, const double *ylo, doubl
         y1[i] = y[i] + (ylo[i] + h * acc);
     }
 }
+
+/* the stage argument of stage s = 1..15 (each case an instance with its s constant) */
+#define DOP_STAGE_CASE(S)                                                                     \
+    case S:                                                                                   \
+        dop_stage_arg_s(n, y, h, k, S, y1);                                                   \
+        break
+static void dop_stage_arg(long n, const double *y, double h, const double *k, int s,
+                          double *y1)
+{
+    switch (s) {
+    DOP_STAGE_CASE(1); DOP_STAGE_CASE(2); DOP_STAGE_CASE(3); DOP_STAGE_CASE(4);
+    DOP_STAGE_CASE(5); DOP_STAGE_CASE(6); DOP_STAGE_CASE(7); DOP_STAGE_CASE(8);
+    DOP_STAGE_CASE(9); DOP_STAGE_CASE(10); DOP_STAGE_CASE(11); DOP_STAGE_CASE(12);
+    DOP_STAGE_CASE(13); DOP_STAGE_CASE(14); DOP_STAGE_CASE(15);
+    default:
+        break;
+    }
+}
+#undef DOP_STAGE_CASE
+
+#define DOP_STAGE_CASE(S)                                                                     \
+    case S:                                                                                   \
+        dop_stage_arg_comp_s(n, y, ylo, h, k, S, y1);                                         \
+        break
+static void dop_stage_arg_comp(long n, const double *y, const double *ylo, double h,
+                               const double *k, int s, double *y1)
+{
+    switch (s) {
+    DOP_STAGE_CASE(1); DOP_STAGE_CASE(2); DOP_STAGE_CASE(3); DOP_STAGE_CASE(4);
+    DOP_STAGE_CASE(5); DOP_STAGE_CASE(6); DOP_STAGE_CASE(7); DOP_STAGE_CASE(8);
+    DOP_STAGE_CASE(9); DOP_STAGE_CASE(10); DOP_STAGE_CASE(11);
+    default:
+        break;
+    }
+}
+#undef DOP_STAGE_CASE
 
 /* 7th-order continuous extension on [t_old, t_old + h_old] (t_old + tolo: compensated start) */
 static void dop_dense(const double *rc, long n, double t_old, double tolo, double h_old,
