@@ -5,20 +5,22 @@ results.
     .venv/bin/python benchmarks/dop853_overhead.py --ref main --rounds 3
     .venv/bin/python benchmarks/dop853_overhead.py --ref main --bitwise
 
-Each configuration runs in its own child process whose runtime library is built from the C
-integrator sources of ``src/f2bp_sym/runtime/core/csrc`` of this tree (``new``) or of the
-revision ``--ref`` (``ref``, extracted by ``git archive``; the generated code is this tree's in
-both).  Timings (best of the rounds, the two children alternating round by round):
+Two runtime libraries are compared: one built from the C integrator sources
+``src/f2bp_sym/runtime/core/csrc`` of this tree (``new``), one from those of the revision
+``--ref`` (``ref``, extracted by ``git archive``); the generated code is this tree's in both.
+Timings: both libraries loaded in one process, each configuration run once per round with each
+library in turn; CPU time of the calling thread (the machine is shared), best of the rounds
+(set OPENBLAS_NUM_THREADS=1 so that idle BLAS threads do not compete):
 
 - us per step on the shipped Didymos scenario (order 2, 100 orbits, 20000 outputs): plain at
   rtol = atol = 1e-12, compensated at 1e-14 (``simulate``, the stepper's statistics);
 - ms per sample of ``simulate_batch`` (lockstep) over the plain runs of the first 32 / 256
   dart-ensemble samples (to sample 0's end time, outputs at 0 and there), tol 1e-10 and 1e-12.
 
-``--bitwise`` instead runs a set of cases (plain, compensated, few outputs, events, terminal
-event, attitude, variational with the error mask, vector atol, lockstep and per-state batches,
-the in-process ensemble path with impacts) in both children and compares every output array and
-step counter byte for byte.
+``--bitwise`` instead runs, in one child process per library, a set of cases (plain,
+compensated, few outputs, events, terminal event, attitude, variational with the error mask,
+vector atol, lockstep and per-state batches, the in-process ensemble path with impacts) and
+compares every output array and step counter byte for byte.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import subprocess
 import sys
 import tarfile
@@ -47,7 +50,8 @@ CSRC_REL = "src/f2bp_sym/runtime/core/csrc"
 
 
 def _use_csrc(csrc: str | None) -> None:
-    """Build the runtime library from the integrator sources in ``csrc`` (before first use)."""
+    """Make the runtime library the one built from the integrator sources in ``csrc`` (loaded,
+    or built and cached, on the spot; both libraries stay loaded)."""
     if not csrc:
         return
     from f2bp_sym.runtime.core import backends, steppers
@@ -55,6 +59,7 @@ def _use_csrc(csrc: str | None) -> None:
     steppers.CSRC = Path(csrc)
     backends.CSRC = Path(csrc)
     backends.clear_backends()
+    backends.get_backend(2)
 
 
 def _dart(n: int) -> tuple[np.ndarray, list[Any], np.ndarray]:
@@ -71,36 +76,45 @@ def _dart(n: int) -> tuple[np.ndarray, list[Any], np.ndarray]:
     return np.stack(Z), Ps, np.array([0.0, t_end])
 
 
-def child_time(rounds: int, quick: bool) -> dict[str, float]:
-    """One round per call of each timed configuration; returns seconds (best of ``rounds``)
-    per step or per sample."""
+def time_in_turns(sources: dict[str, str], rounds: int, quick: bool
+                  ) -> dict[str, dict[str, float]]:
+    """Each timed configuration run once per round with the library of each of ``sources``
+    (name: csrc folder) in turn, in this process; the best of ``rounds`` per step (Didymos) or
+    per sample (batch), per source."""
     sys.path.insert(0, str(HERE))
     import bench_common as bc
 
     import f2bp_sym
 
-    out: dict[str, float] = {}
     s = bc.didymos(20.0 if quick else 100.0)
-    f2bp_sym.rhs(s.z0, s.params)
+    cases: list[tuple[str, Any]] = []
     for mode, tol in (("plain", 1e-12), ("compensated", 1e-14)):
-        best = np.inf
-        for _ in range(rounds):
-            t0 = time.perf_counter()
+        def run(mode=mode, tol=tol):
             sol = f2bp_sym.simulate(s.z0, s.params, s.t_eval, rtol=tol, atol=tol,
                                     precision=mode)
-            best = min(best, time.perf_counter() - t0)
-        out[f"didymos {mode} {tol:g}: us/step"] = best / sol.nsteps * 1e6
+            return sol.nsteps / 1e6
+        cases.append((f"didymos {mode} {tol:g}: us/step", run))
     for n in ((32,) if quick else (32, 256)):
         Z, Ps, t = _dart(n)
-        f2bp_sym.simulate_batch(Z[:2], Ps[:2], t, rtol=1e-10, atol=1e-10)  # warm
         for tol in (1e-10, 1e-12):
-            best = np.inf
-            for _ in range(rounds):
-                t0 = time.perf_counter()
+            def run_b(Z=Z, Ps=Ps, t=t, tol=tol, n=n):
                 b = f2bp_sym.simulate_batch(Z, Ps, t, rtol=tol, atol=tol)
-                best = min(best, time.perf_counter() - t0)
-            out[f"batch {n} ({b.path}) tol {tol:g}: ms/sample"] = best / n * 1e3
-    return out
+                assert b.path == "lockstep", b.path
+                return n * 1e-3
+            cases.append((f"batch {n} (lockstep) tol {tol:g}: ms/sample", run_b))
+    best = {name: {k: np.inf for k, _ in cases} for name in sources}
+    for src in sources.values():  # warm: build or load, first calls
+        _use_csrc(src)
+        for _, fn in cases:
+            fn()
+    for _ in range(rounds):
+        for name, src in sources.items():
+            _use_csrc(src)
+            for k, fn in cases:
+                t0 = time.thread_time()
+                unit = fn()
+                best[name][k] = min(best[name][k], (time.thread_time() - t0) / unit)
+    return best
 
 
 def _digest(*arrays: Any) -> str:
@@ -203,11 +217,10 @@ def _extract(ref: str, dest: Path) -> Path:
     return dest / CSRC_REL
 
 
-def _child(mode: str, csrc: str, rounds: int, quick: bool) -> dict[str, Any]:
-    cmd = [sys.executable, __file__, "--child", mode, "--csrc", csrc, "--rounds", str(rounds)]
-    if quick:
-        cmd.append("--quick")
-    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+def _child(csrc: str) -> dict[str, Any]:
+    cmd = [sys.executable, __file__, "--child", "--csrc", csrc]
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
     if r.returncode != 0:
         raise SystemExit(f"child failed ({' '.join(cmd)}):\n{r.stderr}")
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -216,39 +229,34 @@ def _child(mode: str, csrc: str, rounds: int, quick: bool) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ref", default="main", help="git revision of the reference sources")
-    ap.add_argument("--rounds", type=int, default=3, help="alternating rounds (timing)")
+    ap.add_argument("--rounds", type=int, default=7, help="rounds in turns (timing)")
     ap.add_argument("--quick", action="store_true", help="20 orbits, 32 samples")
     ap.add_argument("--bitwise", action="store_true", help="compare results, no timing")
-    ap.add_argument("--child", choices=("time", "bitwise"), help=argparse.SUPPRESS)
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--csrc", default="", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
 
     if args.child:
         _use_csrc(args.csrc)
-        out = child_time(1, args.quick) if args.child == "time" else child_bitwise()
-        print(json.dumps(out))
+        print(json.dumps(child_bitwise()))
         return 0
 
     new = str(ROOT / CSRC_REL)
     with tempfile.TemporaryDirectory(prefix="dop853_ref_") as tmp:
         ref = str(_extract(args.ref, Path(tmp)))
         if args.bitwise:
-            a, b = _child("bitwise", ref, 1, False), _child("bitwise", new, 1, False)
+            a, b = _child(ref), _child(new)
             bad = [k for k in a if a[k] != b.get(k)]
             for k in a:
                 print(f"{'SAME' if k not in bad else 'DIFF'}  {k}: {json.dumps(b.get(k))}")
             print(f"{len(a) - len(bad)} of {len(a)} cases identical to {args.ref}")
             return 1 if bad else 0
-        per: dict[str, dict[str, list[float]]] = {"ref": {}, "new": {}}
-        for _ in range(args.rounds):
-            for name, src in (("ref", ref), ("new", new)):
-                for k, v in _child("time", src, 1, args.quick).items():
-                    per[name].setdefault(k, []).append(v)
+        best = time_in_turns({"ref": ref, "new": new}, args.rounds, args.quick)
     print(f"| measurement (best of {args.rounds}, in turns) | {args.ref} | this tree | "
           f"ratio |")
     print("|---|---|---|---|")
-    for k in per["ref"]:
-        r, n = min(per["ref"][k]), min(per["new"][k])
+    for k in best["ref"]:
+        r, n = best["ref"][k], best["new"][k]
         print(f"| {k} | {r:.3f} | {n:.3f} | {n / r:.3f} |")
     return 0
 

@@ -519,24 +519,19 @@ void f2bp_dop_lane_stage(const f2bp_dop_lane *L, int s, double *dst)
     }
 }
 
-int f2bp_dop_lane_estimate(f2bp_dop_lane *L)
+/* the 8th-order solution ynew (compensated: ynew + ynewlo) of the step of size h from y and the
+ * two error estimates per component, e3 (3rd order) and e5 (5th order), into e3[0..n-1],
+ * e5[0..n-1]; with comp constant (dop_lane_solution below) the stage sums unroll and the loop
+ * over the components vectorises (plain path; the compensated one calls fma) */
+static inline void dop_solution_s(long n, int comp, double h, const double *restrict k,
+                                  const double *restrict y, const double *restrict ylo,
+                                  double *restrict ynew, double *restrict ynewlo,
+                                  double *restrict e3, double *restrict e5)
 {
-    const long n = L->n;
-    const double *k = L->k, *y = L->y, *ylo = L->ylo;
-    double *ynew = L->ynew, *ynewlo = L->ynewlo;
-    const double h = L->h, rtol = L->opt.rtol, atol = L->opt.atol;
-    const double *atol_vec = L->opt.atol_vec;
-    const unsigned char *mask = L->opt.error_mask;
-    const double facc1 = 1.0 / DOP_FAC1, facc2 = 1.0 / DOP_FAC2, expo1 = 1.0 / 8.0;
-    const int comp = L->comp;
-    f2bp_stats *stats = L->stats;
-    double err = 0.0, err2 = 0.0, deno, fac11, fac;
     long j;
     int s;
-    stats->nfev += 11; /* the stages 1..11 */
-    /* 8th-order solution and the two error estimates */
     for (j = 0; j < n; ++j) {
-        double kb = 0.0, e5 = 0.0, e3, sk;
+        double kb = 0.0, e = 0.0;
         if (comp) {
             const double k0 = k[j];
             double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
@@ -547,7 +542,7 @@ int f2bp_dop_lane_estimate(f2bp_dop_lane *L)
             }
             acc += lo;
             for (s = 0; s < 12; ++s) {
-                e5 += DOP_ER[s] * k[s * n + j];
+                e += DOP_ER[s] * k[s * n + j];
             }
             kb = k0 + acc;
             /* y + ylo + h k0 + h acc */
@@ -559,17 +554,56 @@ int f2bp_dop_lane_estimate(f2bp_dop_lane *L)
         } else {
             for (s = 0; s < 12; ++s) {
                 kb += DOP_B[s] * k[s * n + j];
-                e5 += DOP_ER[s] * k[s * n + j];
+                e += DOP_ER[s] * k[s * n + j];
             }
             ynew[j] = y[j] + h * kb;
         }
-        sk = (atol_vec ? atol_vec[j] : atol) + rtol * fmax(fabs(y[j]), fabs(ynew[j]));
+        e5[j] = e;
+        e3[j] = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
+    }
+}
+
+static void dop_lane_solution(f2bp_dop_lane *L, double *e3, double *e5)
+{
+    if (L->comp) {
+        dop_solution_s(L->n, 1, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
+    } else {
+        dop_solution_s(L->n, 0, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
+    }
+}
+
+/* fmax(fabs(a), fabs(b)), inline (C99 fmax: with one NaN argument, the other) */
+static inline double dop_absmax(double a, double b)
+{
+    const double x = fabs(a), y = fabs(b);
+    return (x < y || x != x) ? y : x;
+}
+
+int f2bp_dop_lane_estimate(f2bp_dop_lane *L)
+{
+    const long n = L->n;
+    const double *y = L->y, *ynew = L->ynew;
+    /* scratch for the error estimates: y1 and k_13 (both rewritten before their next use) */
+    double *e3 = L->y1, *e5 = L->k + 13 * n;
+    const double h = L->h, rtol = L->opt.rtol, atol = L->opt.atol;
+    const double *atol_vec = L->opt.atol_vec;
+    const unsigned char *mask = L->opt.error_mask;
+    const double facc1 = 1.0 / DOP_FAC1, facc2 = 1.0 / DOP_FAC2, expo1 = 1.0 / 8.0;
+    const int comp = L->comp;
+    f2bp_stats *stats = L->stats;
+    double err = 0.0, err2 = 0.0, deno, fac11, fac;
+    long j;
+    stats->nfev += 11; /* the stages 1..11 */
+    dop_lane_solution(L, e3, e5);
+    /* the error norms, summed over the components in order */
+    for (j = 0; j < n; ++j) {
+        double sk;
         if (mask != NULL && !mask[j]) {
             continue; /* not in the error norm */
         }
-        e3 = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
-        err2 += (e3 / sk) * (e3 / sk);
-        err += (e5 / sk) * (e5 / sk);
+        sk = (atol_vec ? atol_vec[j] : atol) + rtol * dop_absmax(y[j], ynew[j]);
+        err2 += (e3[j] / sk) * (e3[j] / sk);
+        err += (e5[j] / sk) * (e5[j] / sk);
     }
     deno = err + 0.01 * err2;
     if (deno <= 0.0) {
