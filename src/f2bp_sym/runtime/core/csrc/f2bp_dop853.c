@@ -315,42 +315,63 @@ static int dop_output(const double *y, const double *rc, long n, double t, doubl
 
 /* the 7th-order dense output of the accepted step [t, t + h] from y to ynew (stages k, with
  * k_12 = f(ynew)) into rc (8 n), in three parts: dop_dense_begin (from the stages 0..12), the
- * three extra stages k_13..k_15 (arguments dop_stage_arg), dop_dense_end */
-static void dop_dense_begin(long n, double h, const double *y, const double *ynew,
-                            const double *k, double *rc)
+ * three extra stages k_13..k_15 (arguments dop_stage_arg), dop_dense_end.  Row r of the
+ * coefficients d_r* is summed over the stages in order per component; the helpers take r
+ * constant, so that the stage loop unrolls with its coefficients folded in and the loop over
+ * the components vectorises. */
+static inline void dop_dense_row_begin(long n, int r, const double *restrict k,
+                                       double *restrict out)
 {
-    const double *kn = k + 12 * n;
     long j;
-    int r, s;
+    int s;
+    for (j = 0; j < n; ++j) {
+        double acc = 0.0;
+        for (s = 0; s < 12; ++s) {
+            acc += DOP_D[r][s] * k[s * n + j];
+        }
+        out[j] = acc;
+    }
+}
+
+static inline void dop_dense_row_end(long n, int r, double h, const double *restrict k,
+                                     double *restrict out)
+{
+    long j;
+    int s;
+    for (j = 0; j < n; ++j) {
+        double acc = out[j];
+        for (s = 12; s < 16; ++s) {
+            acc += DOP_D[r][s] * k[s * n + j];
+        }
+        out[j] = h * acc;
+    }
+}
+
+static void dop_dense_begin(long n, double h, const double *restrict y,
+                            const double *restrict ynew, const double *restrict k,
+                            double *restrict rc)
+{
+    const double *restrict kn = k + 12 * n;
+    long j;
     for (j = 0; j < n; ++j) {
         const double ydiff = ynew[j] - y[j], bspl = h * k[j] - ydiff;
         rc[j] = y[j];
         rc[n + j] = ydiff;
         rc[2 * n + j] = bspl;
         rc[3 * n + j] = ydiff - h * kn[j] - bspl;
-        for (r = 0; r < 4; ++r) {
-            double acc = 0.0;
-            for (s = 0; s < 12; ++s) {
-                acc += DOP_D[r][s] * k[s * n + j];
-            }
-            rc[(4 + r) * n + j] = acc;
-        }
     }
+    dop_dense_row_begin(n, 0, k, rc + 4 * n);
+    dop_dense_row_begin(n, 1, k, rc + 5 * n);
+    dop_dense_row_begin(n, 2, k, rc + 6 * n);
+    dop_dense_row_begin(n, 3, k, rc + 7 * n);
 }
 
-static void dop_dense_end(long n, double h, const double *k, double *rc)
+static void dop_dense_end(long n, double h, const double *restrict k, double *restrict rc)
 {
-    long j;
-    int r, s;
-    for (j = 0; j < n; ++j) {
-        for (r = 0; r < 4; ++r) {
-            double acc = rc[(4 + r) * n + j];
-            for (s = 12; s < 16; ++s) {
-                acc += DOP_D[r][s] * k[s * n + j];
-            }
-            rc[(4 + r) * n + j] = h * acc;
-        }
-    }
+    dop_dense_row_end(n, 0, h, k, rc + 4 * n);
+    dop_dense_row_end(n, 1, h, k, rc + 5 * n);
+    dop_dense_row_end(n, 2, h, k, rc + 6 * n);
+    dop_dense_row_end(n, 3, h, k, rc + 7 * n);
 }
 
 /* the whole dense output with the scalar f (y1 scratch) */
