@@ -2,10 +2,10 @@
  * f2bp_dop853_lockstep.c -- DOP853 for many states in lockstep (see f2bp_integrators.h,
  * "Batched stepping", f2bp_batch_run_vec).
  *
- * One job: advance lanes (opened f2bp_dop_lane, one per state) together, round by round.
- * In a round every open lane takes one step attempt of its own size h: the twelve stage
+ * One job: advance lanes (opened f2bp_dop_lane, one per state) together, round by round, in
+ * groups of LOCKSTEP_GROUP lanes (one group after the other).  In a round every open lane takes one step attempt of its own size h: the twelve stage
  * evaluations, k_12 = f(y_new) of the accepted lanes and the three dense-output stages of the
- * lanes that need them are each done for all the lanes concerned in one call of the
+ * lanes that need them are each done for all the lanes of the group concerned in one call of the
  * vectorised rhs (states and parameter rows gathered into contiguous arrays); everything else
  * (error control, accept/reject, outputs, events, step limit, t_end) is the lane's own, in the
  * phases of f2bp_dop853.c shared with f2bp_dop853_run.  As the vectorised rhs gives the
@@ -67,8 +67,28 @@ long f2bp_dop853_lockstep_scratch(long nl, long n, long p_len)
     return nb * (2 * n + (p_len > 0 ? p_len : 0)) + 4 * nb * F2BP_DOUBLES(sizeof(long));
 }
 
+/* The lanes are advanced in groups of LOCKSTEP_GROUP, one group after the other, so that the
+ * working set of a group (a lane's work buffer is 29 n doubles, 4.9 kB for n = 21) stays in
+ * the inner caches: with 256 lanes at once the stage combinations and error norms ran ~20 %
+ * slower per lane than with 16 (benchmarks/dop853_overhead.py); groups of 4, 8 and 16
+ * measured alike.  The lanes are independent, so the grouping changes no lane's results. */
+#define LOCKSTEP_GROUP 16
+
+static void lockstep_group(long nl, f2bp_dop_lane *lanes, long n, f2bp_rhs_vecp_fn fv,
+                           long p_len, double *scratch);
+
 void f2bp_dop853_lockstep(long nl, f2bp_dop_lane *lanes, long n, f2bp_rhs_vecp_fn fv,
                           long p_len, double *scratch)
+{
+    long g;
+    for (g = 0; g < nl; g += LOCKSTEP_GROUP) {
+        lockstep_group(nl - g < LOCKSTEP_GROUP ? nl - g : LOCKSTEP_GROUP, lanes + g, n, fv,
+                       p_len, scratch);
+    }
+}
+
+static void lockstep_group(long nl, f2bp_dop_lane *lanes, long n, f2bp_rhs_vecp_fn fv,
+                           long p_len, double *scratch)
 {
     lockstep_bufs b;
     long *act, *sub, *dns;

@@ -263,8 +263,8 @@ int f2bp_dop_lane_finish(f2bp_dop_lane *L);
 
 /* f2bp_dop853_lockstep.c: the open lanes lanes[0..nl-1] (state dimension n, each with its
  * own parameter row L->p of p_len doubles, or p_len = 0: one row shared by all) advanced in
- * lockstep until every lane is closed, the stages evaluated by fv over all the lanes
- * concerned at once; scratch: f2bp_dop853_lockstep_scratch(nl, n, p_len) doubles */
+ * lockstep until every lane is closed (in groups of a few lanes, one group after the other),
+ * the stages evaluated by fv over all the lanes of the group concerned at once; scratch: f2bp_dop853_lockstep_scratch(nl, n, p_len) doubles */
 long f2bp_dop853_lockstep_scratch(long nl, long n, long p_len);
 void f2bp_dop853_lockstep(long nl, f2bp_dop_lane *lanes, long n, f2bp_rhs_vecp_fn fv,
                           long p_len, double *scratch);
