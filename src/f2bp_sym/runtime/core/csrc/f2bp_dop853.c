@@ -201,12 +201,34 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y)
     memcpy(y, work + DOP_HDR, (size_t)n * sizeof(double));
 }
 
+/* ------------------------------------------------------------------------------------------ */
+/* Kernels over the components: the stage arguments, the 8th-order solution with its error     */
+/* estimates, the dense-output coefficients.  Each is written so that its sums over the stages  */
+/* unroll with the tableau folded in and its loop over the components vectorises; each         */
+/* component's operations are those of the sum taken component by component, in the same       */
+/* order, so a vectorised and a scalar instance give the same bytes.  They are instantiated     */
+/* twice (DOP_KERNELS below): for the compiler flags' baseline and, on x86 with GCC or Clang,   */
+/* for AVX2 (4 doubles a vector instead of SSE2's 2), chosen at run time by the CPU's features  */
+/* (-DF2BP_DOP853_BASELINE: the baseline only).  AVX2 adds no fused multiply-add (FMA is        */
+/* another feature, and -std=c99 keeps GCC from contracting anyway).                            */
+/* ------------------------------------------------------------------------------------------ */
+
+#if defined(__GNUC__)
+#define DOP_INLINE static inline __attribute__((always_inline))
+#else
+#define DOP_INLINE static inline
+#endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && \
+    !defined(F2BP_DOP853_BASELINE)
+#define DOP_X86 1
+#endif
+
 /* y1 = y + h sum_{j < s} a_sj k_j; per component the sum runs over j ascending from 0.0
- * (the nonzero a_sj only).  Called with a constant s (dop_stage_arg below), so that the loop
+ * (the nonzero a_sj only).  Called with a constant s (dop_stage_arg_k below), so that the loop
  * over j unrolls with its coefficients folded in and the sum stays in a register: the loop
  * over the components then vectorises with each component's operations those of a sum taken
  * component by component, in the same order. */
-static inline void dop_stage_arg_s(long n, const double *restrict y, double h,
+DOP_INLINE void dop_stage_arg_s(long n, const double *restrict y, double h,
                                    const double *restrict k, int s, double *restrict y1)
 {
     long i;
@@ -224,7 +246,7 @@ static inline void dop_stage_arg_s(long n, const double *restrict y, double h,
 
 /* compensated: y1 = y + (ylo + h (c_s k_0 + sum_{0 < j < s} a_sj (k_j - k_0))), s = 1..11
  * (constant s as above) */
-static inline void dop_stage_arg_comp_s(long n, const double *restrict y,
+DOP_INLINE void dop_stage_arg_comp_s(long n, const double *restrict y,
                                         const double *restrict ylo, double h,
                                         const double *restrict k, int s, double *restrict y1)
 {
@@ -251,8 +273,8 @@ static inline void dop_stage_arg_comp_s(long n, const double *restrict y,
     case S:                                                                                   \
         dop_stage_arg_s(n, y, h, k, S, y1);                                                   \
         break
-static void dop_stage_arg(long n, const double *y, double h, const double *k, int s,
-                          double *y1)
+DOP_INLINE void dop_stage_arg_k(long n, const double *y, double h, const double *k, int s,
+                                double *y1)
 {
     switch (s) {
     DOP_STAGE_CASE(1); DOP_STAGE_CASE(2); DOP_STAGE_CASE(3); DOP_STAGE_CASE(4);
@@ -269,8 +291,8 @@ static void dop_stage_arg(long n, const double *y, double h, const double *k, in
     case S:                                                                                   \
         dop_stage_arg_comp_s(n, y, ylo, h, k, S, y1);                                         \
         break
-static void dop_stage_arg_comp(long n, const double *y, const double *ylo, double h,
-                               const double *k, int s, double *y1)
+DOP_INLINE void dop_stage_arg_comp_k(long n, const double *y, const double *ylo, double h,
+                                     const double *k, int s, double *y1)
 {
     switch (s) {
     DOP_STAGE_CASE(1); DOP_STAGE_CASE(2); DOP_STAGE_CASE(3); DOP_STAGE_CASE(4);
@@ -319,7 +341,7 @@ static int dop_output(const double *y, const double *rc, long n, double t, doubl
  * coefficients d_r* is summed over the stages in order per component; the helpers take r
  * constant, so that the stage loop unrolls with its coefficients folded in and the loop over
  * the components vectorises. */
-static inline void dop_dense_row_begin(long n, int r, const double *restrict k,
+DOP_INLINE void dop_dense_row_begin(long n, int r, const double *restrict k,
                                        double *restrict out)
 {
     long j;
@@ -333,7 +355,7 @@ static inline void dop_dense_row_begin(long n, int r, const double *restrict k,
     }
 }
 
-static inline void dop_dense_row_end(long n, int r, double h, const double *restrict k,
+DOP_INLINE void dop_dense_row_end(long n, int r, double h, const double *restrict k,
                                      double *restrict out)
 {
     long j;
@@ -347,9 +369,9 @@ static inline void dop_dense_row_end(long n, int r, double h, const double *rest
     }
 }
 
-static void dop_dense_begin(long n, double h, const double *restrict y,
-                            const double *restrict ynew, const double *restrict k,
-                            double *restrict rc)
+DOP_INLINE void dop_dense_begin_k(long n, double h, const double *restrict y,
+                                  const double *restrict ynew, const double *restrict k,
+                                  double *restrict rc)
 {
     const double *restrict kn = k + 12 * n;
     long j;
@@ -366,12 +388,143 @@ static void dop_dense_begin(long n, double h, const double *restrict y,
     dop_dense_row_begin(n, 3, k, rc + 7 * n);
 }
 
-static void dop_dense_end(long n, double h, const double *restrict k, double *restrict rc)
+DOP_INLINE void dop_dense_end_k(long n, double h, const double *restrict k,
+                                double *restrict rc)
 {
     dop_dense_row_end(n, 0, h, k, rc + 4 * n);
     dop_dense_row_end(n, 1, h, k, rc + 5 * n);
     dop_dense_row_end(n, 2, h, k, rc + 6 * n);
     dop_dense_row_end(n, 3, h, k, rc + 7 * n);
+}
+
+/* the 8th-order solution ynew (compensated: ynew + ynewlo) of the step of size h from y and the
+ * two error estimates per component, e3 (3rd order) and e5 (5th order), into e3[0..n-1],
+ * e5[0..n-1]; with comp constant the stage sums unroll and the loop
+ * over the components vectorises (plain path; the compensated one calls fma) */
+DOP_INLINE void dop_solution_s(long n, int comp, double h, const double *restrict k,
+                                  const double *restrict y, const double *restrict ylo,
+                                  double *restrict ynew, double *restrict ynewlo,
+                                  double *restrict e3, double *restrict e5)
+{
+    long j;
+    int s;
+    for (j = 0; j < n; ++j) {
+        double kb = 0.0, e = 0.0;
+        if (comp) {
+            const double k0 = k[j];
+            double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
+            for (s = 5; s < 12; ++s) { /* b_1 .. b_4 = 0 */
+                const double d = k[s * n + j] - k0;
+                acc += DOP_B[s] * d;
+                lo += DOP_B_LO[s] * d;
+            }
+            acc += lo;
+            for (s = 0; s < 12; ++s) {
+                e += DOP_ER[s] * k[s * n + j];
+            }
+            kb = k0 + acc;
+            /* y + ylo + h k0 + h acc */
+            pr = h * k0;
+            pe = fma(h, k0, -pr);
+            u = f2bp_two_sum(pr, h * acc, &ue);
+            v = f2bp_two_sum(y[j], u, &ve);
+            ynew[j] = f2bp_two_sum(v, ve + (ue + pe + ylo[j]), &ynewlo[j]);
+        } else {
+            for (s = 0; s < 12; ++s) {
+                kb += DOP_B[s] * k[s * n + j];
+                e += DOP_ER[s] * k[s * n + j];
+            }
+            ynew[j] = y[j] + h * kb;
+        }
+        e5[j] = e;
+        e3[j] = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
+    }
+}
+
+/* the kernels instantiated with the target attribute ATTR, names suffixed by SUF */
+#define DOP_KERNELS(SUF, ATTR)                                                                \
+    ATTR static void dop_stage_arg##SUF(long n, const double *y, double h, const double *k,  \
+                                        int s, double *y1)                                    \
+    {                                                                                         \
+        dop_stage_arg_k(n, y, h, k, s, y1);                                                   \
+    }                                                                                         \
+    ATTR static void dop_stage_arg_comp##SUF(long n, const double *y, const double *ylo,     \
+                                             double h, const double *k, int s, double *y1)    \
+    {                                                                                         \
+        dop_stage_arg_comp_k(n, y, ylo, h, k, s, y1);                                         \
+    }                                                                                         \
+    ATTR static void dop_solution_plain##SUF(long n, double h, const double *k,              \
+                                             const double *y, double *ynew, double *e3,       \
+                                             double *e5)                                      \
+    {                                                                                         \
+        dop_solution_s(n, 0, h, k, y, NULL, ynew, NULL, e3, e5);                              \
+    }                                                                                         \
+    ATTR static void dop_dense_begin##SUF(long n, double h, const double *y,                 \
+                                          const double *ynew, const double *k, double *rc)    \
+    {                                                                                         \
+        dop_dense_begin_k(n, h, y, ynew, k, rc);                                              \
+    }                                                                                         \
+    ATTR static void dop_dense_end##SUF(long n, double h, const double *k, double *rc)       \
+    {                                                                                         \
+        dop_dense_end_k(n, h, k, rc);                                                         \
+    }
+
+DOP_KERNELS(_base, )
+#ifdef DOP_X86
+DOP_KERNELS(_avx2, __attribute__((target("avx2"))))
+#define DOP_PICK(name, args)                                                                  \
+    do {                                                                                      \
+        if (__builtin_cpu_supports("avx2")) {                                                 \
+            name##_avx2 args;                                                                 \
+        } else {                                                                              \
+            name##_base args;                                                                 \
+        }                                                                                     \
+    } while (0)
+#else
+#define DOP_PICK(name, args) name##_base args
+#endif
+
+int f2bp_dop853_kernel_isa(void)
+{
+#ifdef DOP_X86
+    return __builtin_cpu_supports("avx2") ? 2 : 0;
+#else
+    return 0;
+#endif
+}
+
+static void dop_stage_arg(long n, const double *y, double h, const double *k, int s,
+                          double *y1)
+{
+    DOP_PICK(dop_stage_arg, (n, y, h, k, s, y1));
+}
+
+static void dop_stage_arg_comp(long n, const double *y, const double *ylo, double h,
+                               const double *k, int s, double *y1)
+{
+    DOP_PICK(dop_stage_arg_comp, (n, y, ylo, h, k, s, y1));
+}
+
+static void dop_dense_begin(long n, double h, const double *y, const double *ynew,
+                            const double *k, double *rc)
+{
+    DOP_PICK(dop_dense_begin, (n, h, y, ynew, k, rc));
+}
+
+static void dop_dense_end(long n, double h, const double *k, double *rc)
+{
+    DOP_PICK(dop_dense_end, (n, h, k, rc));
+}
+
+/* ynew, e3, e5 of the lane's step (dop_solution_s); the compensated path calls fma, so it has
+ * one instance, the baseline's */
+static void dop_lane_solution(f2bp_dop_lane *L, double *e3, double *e5)
+{
+    if (L->comp) {
+        dop_solution_s(L->n, 1, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
+    } else {
+        DOP_PICK(dop_solution_plain, (L->n, L->h, L->k, L->y, L->ynew, e3, e5));
+    }
 }
 
 /* the whole dense output with the scalar f (y1 scratch) */
@@ -537,59 +690,6 @@ void f2bp_dop_lane_stage(const f2bp_dop_lane *L, int s, double *dst)
         dop_stage_arg_comp(L->n, L->y, L->ylo, L->h, L->k, s, dst);
     } else {
         dop_stage_arg(L->n, L->y, L->h, L->k, s, dst);
-    }
-}
-
-/* the 8th-order solution ynew (compensated: ynew + ynewlo) of the step of size h from y and the
- * two error estimates per component, e3 (3rd order) and e5 (5th order), into e3[0..n-1],
- * e5[0..n-1]; with comp constant (dop_lane_solution below) the stage sums unroll and the loop
- * over the components vectorises (plain path; the compensated one calls fma) */
-static inline void dop_solution_s(long n, int comp, double h, const double *restrict k,
-                                  const double *restrict y, const double *restrict ylo,
-                                  double *restrict ynew, double *restrict ynewlo,
-                                  double *restrict e3, double *restrict e5)
-{
-    long j;
-    int s;
-    for (j = 0; j < n; ++j) {
-        double kb = 0.0, e = 0.0;
-        if (comp) {
-            const double k0 = k[j];
-            double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
-            for (s = 5; s < 12; ++s) { /* b_1 .. b_4 = 0 */
-                const double d = k[s * n + j] - k0;
-                acc += DOP_B[s] * d;
-                lo += DOP_B_LO[s] * d;
-            }
-            acc += lo;
-            for (s = 0; s < 12; ++s) {
-                e += DOP_ER[s] * k[s * n + j];
-            }
-            kb = k0 + acc;
-            /* y + ylo + h k0 + h acc */
-            pr = h * k0;
-            pe = fma(h, k0, -pr);
-            u = f2bp_two_sum(pr, h * acc, &ue);
-            v = f2bp_two_sum(y[j], u, &ve);
-            ynew[j] = f2bp_two_sum(v, ve + (ue + pe + ylo[j]), &ynewlo[j]);
-        } else {
-            for (s = 0; s < 12; ++s) {
-                kb += DOP_B[s] * k[s * n + j];
-                e += DOP_ER[s] * k[s * n + j];
-            }
-            ynew[j] = y[j] + h * kb;
-        }
-        e5[j] = e;
-        e3[j] = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
-    }
-}
-
-static void dop_lane_solution(f2bp_dop_lane *L, double *e3, double *e5)
-{
-    if (L->comp) {
-        dop_solution_s(L->n, 1, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
-    } else {
-        dop_solution_s(L->n, 0, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
     }
 }
 

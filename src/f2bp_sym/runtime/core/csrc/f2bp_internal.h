@@ -251,6 +251,11 @@ typedef struct f2bp_dop_lane {
     int reject, dense, nonfin, comp, last, want_dense, status, open;
 } f2bp_dop_lane;
 
+/* which instance of dop853's kernels over the components runs (f2bp_dop853.c): 2 the AVX2
+ * one, 0 the compiler flags' baseline (no AVX2, not x86, or -DF2BP_DOP853_BASELINE); for tests
+ * and benchmarks */
+int f2bp_dop853_kernel_isa(void);
+
 int f2bp_dop_lane_open(f2bp_dop_lane *L, double *work, f2bp_rhs_fn f, const double *p, long n,
                        const double *t_eval, long nout, double *yout, const f2bp_options *opt,
                        f2bp_stats *stats);
