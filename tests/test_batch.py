@@ -283,3 +283,40 @@ def test_method_settings_are_those_of_simulate(method, option):
     Ps = [params(k) for k in range(3)]
     b = simulate_batch(Z, Ps, T_EVAL, method=method, **option, **TOL)
     assert_same_as_simulate(b, Z, Ps, method, **option, **TOL)
+
+
+def rotation_about_z(angle: float, stretch: float = 0.0) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0 + stretch]])
+
+
+@pytest.mark.parametrize(("row", "edit", "needle"), [
+    (3, "stretch", r"Z0\[3\]\[0:9\] \(R\) is not orthogonal"),
+    (2, "reflect", r"Z0\[2\]\[0:9\] \(R\) is not a rotation"),
+    (4, "gamma", r"Z0\[4\]\[15:18\] \(Gamma\) is zero"),
+    (1, "inf", r"Z0\[1\] has non-finite entries at indices \[7\]"),
+])
+def test_rows_are_checked_like_check_state(row, edit, needle):
+    """The batched screen of the initial states (batch._check_rows) accepts and rejects
+    what the per-state check (checks.check_state) does, naming the first bad row: R off
+    SO(3) by 2e-10 in max |R^T R - I| (over the 1e-10 tolerance) or a reflection, Gamma = 0,
+    an infinite entry; R off by 0.7e-10 (inside the tolerance, outside the screen's margin)
+    is accepted."""
+    Z = np.stack([state(k) for k in range(6)])
+    Ps = [params(k) for k in range(6)]
+    Z[5, :9] = rotation_about_z(0.3, 0.35e-10).ravel()  # |R^T R - I| = 0.7e-10: accepted
+    if edit == "stretch":
+        Z[row, :9] = rotation_about_z(1.1, 1e-10).ravel()
+    elif edit == "reflect":
+        Z[row, :9] = (rotation_about_z(0.2) @ np.diag([1.0, 1.0, -1.0])).ravel()
+    elif edit == "gamma":
+        Z[row, 15:18] = 0.0
+    else:
+        Z[row, 7] = np.inf
+    Z[row + 1, 3] = np.nan  # a later bad row: the first one is named
+    with pytest.raises(F2BPInputError, match=needle):
+        simulate_batch(Z, Ps, T_EVAL, **TOL)
+    good = np.delete(Z, [row, row + 1], axis=0)
+    b = simulate_batch(good, [Ps[k] for k in range(6) if k not in (row, row + 1)], T_EVAL,
+                       **TOL)
+    assert list(b.status) == ["success"] * good.shape[0]

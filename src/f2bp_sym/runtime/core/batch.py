@@ -37,7 +37,14 @@ import numpy as np
 from ... import contract
 from . import backends, cabi
 from .batchstep import BatchStepper
-from .checks import check_atol, check_max_steps, check_positive, check_state, check_times
+from .checks import (
+    ORTHOGONALITY_TOL,
+    check_atol,
+    check_max_steps,
+    check_positive,
+    check_state,
+    check_times,
+)
 from .errors import F2BPExpansionWarning, F2BPInputError
 from .integrator import (
     AUTO_COMPENSATED_BELOW,
@@ -94,6 +101,25 @@ class BatchSolution:
 
     def __len__(self) -> int:
         return self.y.shape[0]
+
+
+def _check_rows(Z: np.ndarray) -> None:
+    """:func:`~.checks.check_state` of every row of ``Z`` (M, 21), with its errors (naming
+    ``Z0[i]``): the rows are screened all at once (finite, R orthogonal with det > 0, Gamma !=
+    0), and :func:`check_state` runs on the rows the screen does not clear with a margin (any
+    that fails there raises its own error), so the rows accepted are those it accepts."""
+    M = Z.shape[0]
+    if M == 0:
+        return
+    R = Z[:, contract.R].reshape(M, 3, 3)
+    with np.errstate(invalid="ignore", over="ignore"):
+        dev = np.max(np.abs(np.matmul(R.transpose(0, 2, 1), R) - np.eye(3)), axis=(1, 2))
+        det = np.linalg.det(R)
+        sep = np.linalg.norm(Z[:, _GAMMA], axis=1)
+    clear = np.all(np.isfinite(Z), axis=1) & (dev <= 0.5 * ORTHOGONALITY_TOL) & (det > 0.5) \
+        & (sep > 0.0)
+    for i in np.flatnonzero(~clear):
+        check_state(Z[i], f"Z0[{int(i)}]")
 
 
 def _param_rows(P: Any, M: int) -> tuple[int, np.ndarray, list[Any]]:
@@ -158,8 +184,7 @@ def simulate_batch(Z0: Any, P: Any, t_eval: Any, *, method: str = "dop853",
     if Z.ndim != 2 or Z.shape[1] != _NZ:
         raise F2BPInputError(f"Z0 must have shape (M, {_NZ}), got shape {Z.shape}")
     M = Z.shape[0]
-    for i in range(M):
-        check_state(Z[i], f"Z0[{i}]")
+    _check_rows(Z)
     order, prow, plist = _param_rows(P, M)
     t_eval, t0 = check_times(t_eval, t0)
     dim = _NY if reconstruct else _NZ

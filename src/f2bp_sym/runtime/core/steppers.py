@@ -172,6 +172,9 @@ def event_array(events: Sequence[Any]) -> ctypes.Array | None:
             vec = getattr(ev, name, None)
             if vec is None:  # only half-plane events use them
                 vec = EventSpec.__dataclass_fields__[name].default
+            if isinstance(vec, tuple) and vec == EventSpec.__dataclass_fields__[name].default:
+                getattr(arr[i], name)[:] = vec
+                continue
             vec = np.asarray(vec, dtype=np.float64).reshape(-1)
             if vec.size != 3 or not np.all(np.isfinite(vec)):
                 raise F2BPInputError(f"event {name} must be 3 finite numbers, got {vec}")
