@@ -13,6 +13,10 @@
  */
 #include "f2bp_internal.h"
 
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF /* as GCC with -std=c99: no fused multiply-adds but fma() */
+#endif
+
 /* ------------------------------------------------------------------------------------------ */
 /* DOP853 coefficients [HNW], as published in Hairer's dop853.                                */
 /* Stage s (0-based) uses k_j for j < s.  Index 0 is f(y), 1..11 the stages 2..12, 12 is      */
@@ -209,8 +213,9 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y)
 /* order, so a vectorised and a scalar instance give the same bytes.  They are instantiated     */
 /* twice (DOP_KERNELS below): for the compiler flags' baseline and, on x86 with GCC or Clang,   */
 /* for AVX2 (4 doubles a vector instead of SSE2's 2), chosen at run time by the CPU's features  */
-/* (-DF2BP_DOP853_BASELINE: the baseline only).  AVX2 adds no fused multiply-add (FMA is        */
-/* another feature, and -std=c99 keeps GCC from contracting anyway).                            */
+/* (-DF2BP_DOP853_BASELINE: the baseline only).  No fused multiply-add is formed: AVX2 does     */
+/* not include FMA, -std=c99 keeps GCC from contracting (the pragma above, Clang); only the     */
+/* compensated solution's explicit fma() runs on the FMA instructions in its AVX2 instance.     */
 /* ------------------------------------------------------------------------------------------ */
 
 #if defined(__GNUC__)
@@ -399,17 +404,25 @@ DOP_INLINE void dop_dense_end_k(long n, double h, const double *restrict k,
 
 /* the 8th-order solution ynew (compensated: ynew + ynewlo) of the step of size h from y and the
  * two error estimates per component, e3 (3rd order) and e5 (5th order), into e3[0..n-1],
- * e5[0..n-1]; with comp constant the stage sums unroll and the loop
- * over the components vectorises (plain path; the compensated one calls fma) */
+ * e5[0..n-1].  With comp constant the stage sums unroll and the loops over the components
+ * vectorise; e5 has a loop of its own (it shares no partial result with the rest), which keeps
+ * each loop body small enough to unroll. */
 DOP_INLINE void dop_solution_s(long n, int comp, double h, const double *restrict k,
-                                  const double *restrict y, const double *restrict ylo,
-                                  double *restrict ynew, double *restrict ynewlo,
-                                  double *restrict e3, double *restrict e5)
+                               const double *restrict y, const double *restrict ylo,
+                               double *restrict ynew, double *restrict ynewlo,
+                               double *restrict e3, double *restrict e5)
 {
     long j;
     int s;
     for (j = 0; j < n; ++j) {
-        double kb = 0.0, e = 0.0;
+        double e = 0.0;
+        for (s = 0; s < 12; ++s) {
+            e += DOP_ER[s] * k[s * n + j];
+        }
+        e5[j] = e;
+    }
+    for (j = 0; j < n; ++j) {
+        double kb = 0.0;
         if (comp) {
             const double k0 = k[j];
             double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
@@ -419,9 +432,6 @@ DOP_INLINE void dop_solution_s(long n, int comp, double h, const double *restric
                 lo += DOP_B_LO[s] * d;
             }
             acc += lo;
-            for (s = 0; s < 12; ++s) {
-                e += DOP_ER[s] * k[s * n + j];
-            }
             kb = k0 + acc;
             /* y + ylo + h k0 + h acc */
             pr = h * k0;
@@ -432,11 +442,9 @@ DOP_INLINE void dop_solution_s(long n, int comp, double h, const double *restric
         } else {
             for (s = 0; s < 12; ++s) {
                 kb += DOP_B[s] * k[s * n + j];
-                e += DOP_ER[s] * k[s * n + j];
             }
             ynew[j] = y[j] + h * kb;
         }
-        e5[j] = e;
         e3[j] = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
     }
 }
@@ -453,9 +461,9 @@ DOP_INLINE void dop_solution_s(long n, int comp, double h, const double *restric
     {                                                                                         \
         dop_stage_arg_comp_k(n, y, ylo, h, k, s, y1);                                         \
     }                                                                                         \
-    ATTR static void dop_solution_plain##SUF(long n, double h, const double *k,              \
-                                             const double *y, double *ynew, double *e3,       \
-                                             double *e5)                                      \
+    ATTR static void dop_solution_plain##SUF(long n, double h, const double *restrict k,     \
+                                             const double *restrict y, double *restrict ynew, \
+                                             double *restrict e3, double *restrict e5)        \
     {                                                                                         \
         dop_solution_s(n, 0, h, k, y, NULL, ynew, NULL, e3, e5);                              \
     }                                                                                         \
@@ -516,12 +524,37 @@ static void dop_dense_end(long n, double h, const double *k, double *rc)
     DOP_PICK(dop_dense_end, (n, h, k, rc));
 }
 
-/* ynew, e3, e5 of the lane's step (dop_solution_s); the compensated path calls fma, so it has
- * one instance, the baseline's */
+/* the compensated solution calls fma(): its AVX2 instance needs the FMA instructions too (fma()
+ * is exact whichever computes it; nothing else is contracted, see above) */
+static void dop_solution_comp_base(long n, double h, const double *restrict k,
+                                   const double *restrict y, const double *restrict ylo,
+                                   double *restrict ynew, double *restrict ynewlo,
+                                   double *restrict e3, double *restrict e5)
+{
+    dop_solution_s(n, 1, h, k, y, ylo, ynew, ynewlo, e3, e5);
+}
+#ifdef DOP_X86
+__attribute__((target("avx2,fma")))
+static void dop_solution_comp_avx2(long n, double h, const double *restrict k,
+                                   const double *restrict y, const double *restrict ylo,
+                                   double *restrict ynew, double *restrict ynewlo,
+                                   double *restrict e3, double *restrict e5)
+{
+    dop_solution_s(n, 1, h, k, y, ylo, ynew, ynewlo, e3, e5);
+}
+#endif
+
+/* ynew, e3, e5 of the lane's step (dop_solution_s) */
 static void dop_lane_solution(f2bp_dop_lane *L, double *e3, double *e5)
 {
     if (L->comp) {
-        dop_solution_s(L->n, 1, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
+#ifdef DOP_X86
+        if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+            dop_solution_comp_avx2(L->n, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
+            return;
+        }
+#endif
+        dop_solution_comp_base(L->n, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
     } else {
         DOP_PICK(dop_solution_plain, (L->n, L->h, L->k, L->y, L->ynew, e3, e5));
     }
