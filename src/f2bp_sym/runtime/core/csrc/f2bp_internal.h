@@ -23,15 +23,16 @@
 /* number of doubles that hold an object of `bytes` bytes at the head of a work buffer */
 #define F2BP_DOUBLES(bytes) ((long)(((bytes) + sizeof(double) - 1) / sizeof(double)))
 
+/* 1 when every v[i] is finite (|v[i]| <= DBL_MAX, false for NaN and Inf); no early exit, so
+ * that the loop vectorises */
 static inline int f2bp_all_finite(const double *v, long n)
 {
     long i;
+    int bad = 0;
     for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
+        bad |= !(fabs(v[i]) <= DBL_MAX);
     }
-    return 1;
+    return !bad;
 }
 
 static inline double f2bp_norm3(const double *v)
