@@ -234,7 +234,7 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y)
  * over the components then vectorises with each component's operations those of a sum taken
  * component by component, in the same order. */
 DOP_INLINE void dop_stage_arg_s(long n, const double *restrict y, double h,
-                                   const double *restrict k, int s, double *restrict y1)
+                                const double *restrict k, int s, double *restrict y1)
 {
     long i;
     int j;
@@ -252,8 +252,8 @@ DOP_INLINE void dop_stage_arg_s(long n, const double *restrict y, double h,
 /* compensated: y1 = y + (ylo + h (c_s k_0 + sum_{0 < j < s} a_sj (k_j - k_0))), s = 1..11
  * (constant s as above) */
 DOP_INLINE void dop_stage_arg_comp_s(long n, const double *restrict y,
-                                        const double *restrict ylo, double h,
-                                        const double *restrict k, int s, double *restrict y1)
+                                     const double *restrict ylo, double h,
+                                     const double *restrict k, int s, double *restrict y1)
 {
     long i;
     int j;
@@ -347,7 +347,7 @@ static int dop_output(const double *y, const double *rc, long n, double t, doubl
  * constant, so that the stage loop unrolls with its coefficients folded in and the loop over
  * the components vectorises. */
 DOP_INLINE void dop_dense_row_begin(long n, int r, const double *restrict k,
-                                       double *restrict out)
+                                    double *restrict out)
 {
     long j;
     int s;
@@ -361,7 +361,7 @@ DOP_INLINE void dop_dense_row_begin(long n, int r, const double *restrict k,
 }
 
 DOP_INLINE void dop_dense_row_end(long n, int r, double h, const double *restrict k,
-                                     double *restrict out)
+                                  double *restrict out)
 {
     long j;
     int s;
