@@ -13,6 +13,10 @@
  */
 #include "f2bp_internal.h"
 
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF /* as GCC with -std=c99: no fused multiply-adds but fma() */
+#endif
+
 /* ------------------------------------------------------------------------------------------ */
 /* DOP853 coefficients [HNW], as published in Hairer's dop853.                                */
 /* Stage s (0-based) uses k_j for j < s.  Index 0 is f(y), 1..11 the stages 2..12, 12 is      */
@@ -201,36 +205,55 @@ void f2bp_dop853_current(const double *work, long n, double *t, double *y)
     memcpy(y, work + DOP_HDR, (size_t)n * sizeof(double));
 }
 
+/* ------------------------------------------------------------------------------------------ */
+/* Kernels over the components: the stage arguments, the 8th-order solution with its error     */
+/* estimates, the dense-output coefficients.  Each is written so that its sums over the stages  */
+/* unroll with the tableau folded in and its loop over the components vectorises; each         */
+/* component's operations are those of the sum taken component by component, in the same       */
+/* order, so a vectorised and a scalar instance give the same bytes.  They are instantiated     */
+/* twice (DOP_KERNELS below): for the compiler flags' baseline and, on x86 with GCC or Clang,   */
+/* for AVX2 (4 doubles a vector instead of SSE2's 2), chosen at run time by the CPU's features  */
+/* (-DF2BP_DOP853_BASELINE: the baseline only).  No fused multiply-add is formed: AVX2 does     */
+/* not include FMA, -std=c99 keeps GCC from contracting (the pragma above, Clang); only the     */
+/* compensated solution's explicit fma() runs on the FMA instructions in its AVX2 instance.     */
+/* ------------------------------------------------------------------------------------------ */
+
+#if defined(__GNUC__)
+#define DOP_INLINE static inline __attribute__((always_inline))
+#else
+#define DOP_INLINE static inline
+#endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && \
+    !defined(F2BP_DOP853_BASELINE)
+#define DOP_X86 1
+#endif
+
 /* y1 = y + h sum_{j < s} a_sj k_j; per component the sum runs over j ascending from 0.0
- * (the nonzero a_sj only), accumulated in y1 stage by stage so that the loops over the
- * components are contiguous (the compiler vectorises them; the same operations in the same
- * order per component as a sum taken component by component) */
-static void dop_stage_arg(long n, const double *restrict y, double h, const double *restrict k,
-                          int s, double *restrict y1)
+ * (the nonzero a_sj only).  Called with a constant s (dop_stage_arg_k below), so that the loop
+ * over j unrolls with its coefficients folded in and the sum stays in a register: the loop
+ * over the components then vectorises with each component's operations those of a sum taken
+ * component by component, in the same order. */
+DOP_INLINE void dop_stage_arg_s(long n, const double *restrict y, double h,
+                                const double *restrict k, int s, double *restrict y1)
 {
     long i;
     int j;
     for (i = 0; i < n; ++i) {
-        y1[i] = 0.0;
-    }
-    for (j = 0; j < s; ++j) {
-        const double a = DOP_A[s][j];
-        const double *restrict kj = k + j * n;
-        if (a == 0.0) {
-            continue;
+        double acc = 0.0;
+        for (j = 0; j < s; ++j) {
+            if (DOP_A[s][j] != 0.0) {
+                acc += DOP_A[s][j] * k[j * n + i];
+            }
         }
-        for (i = 0; i < n; ++i) {
-            y1[i] += a * kj[i];
-        }
-    }
-    for (i = 0; i < n; ++i) {
-        y1[i] = y[i] + h * y1[i];
+        y1[i] = y[i] + h * acc;
     }
 }
 
-/* compensated: y1 = y + (ylo + h (c_s k_0 + sum_{0 < j < s} a_sj (k_j - k_0))), s = 1..11 */
-static void dop_stage_arg_comp(long n, const double *y, const double *ylo, double h,
-                               const double *k, int s, double *y1)
+/* compensated: y1 = y + (ylo + h (c_s k_0 + sum_{0 < j < s} a_sj (k_j - k_0))), s = 1..11
+ * (constant s as above) */
+DOP_INLINE void dop_stage_arg_comp_s(long n, const double *restrict y,
+                                     const double *restrict ylo, double h,
+                                     const double *restrict k, int s, double *restrict y1)
 {
     long i;
     int j;
@@ -249,6 +272,42 @@ static void dop_stage_arg_comp(long n, const double *y, const double *ylo, doubl
         y1[i] = y[i] + (ylo[i] + h * acc);
     }
 }
+
+/* the stage argument of stage s = 1..15 (each case an instance with its s constant) */
+#define DOP_STAGE_CASE(S)                                                                     \
+    case S:                                                                                   \
+        dop_stage_arg_s(n, y, h, k, S, y1);                                                   \
+        break
+DOP_INLINE void dop_stage_arg_k(long n, const double *y, double h, const double *k, int s,
+                                double *y1)
+{
+    switch (s) {
+    DOP_STAGE_CASE(1); DOP_STAGE_CASE(2); DOP_STAGE_CASE(3); DOP_STAGE_CASE(4);
+    DOP_STAGE_CASE(5); DOP_STAGE_CASE(6); DOP_STAGE_CASE(7); DOP_STAGE_CASE(8);
+    DOP_STAGE_CASE(9); DOP_STAGE_CASE(10); DOP_STAGE_CASE(11); DOP_STAGE_CASE(12);
+    DOP_STAGE_CASE(13); DOP_STAGE_CASE(14); DOP_STAGE_CASE(15);
+    default:
+        break;
+    }
+}
+#undef DOP_STAGE_CASE
+
+#define DOP_STAGE_CASE(S)                                                                     \
+    case S:                                                                                   \
+        dop_stage_arg_comp_s(n, y, ylo, h, k, S, y1);                                         \
+        break
+DOP_INLINE void dop_stage_arg_comp_k(long n, const double *y, const double *ylo, double h,
+                                     const double *k, int s, double *y1)
+{
+    switch (s) {
+    DOP_STAGE_CASE(1); DOP_STAGE_CASE(2); DOP_STAGE_CASE(3); DOP_STAGE_CASE(4);
+    DOP_STAGE_CASE(5); DOP_STAGE_CASE(6); DOP_STAGE_CASE(7); DOP_STAGE_CASE(8);
+    DOP_STAGE_CASE(9); DOP_STAGE_CASE(10); DOP_STAGE_CASE(11);
+    default:
+        break;
+    }
+}
+#undef DOP_STAGE_CASE
 
 /* 7th-order continuous extension on [t_old, t_old + h_old] (t_old + tolo: compensated start) */
 static void dop_dense(const double *rc, long n, double t_old, double tolo, double h_old,
@@ -283,41 +342,221 @@ static int dop_output(const double *y, const double *rc, long n, double t, doubl
 
 /* the 7th-order dense output of the accepted step [t, t + h] from y to ynew (stages k, with
  * k_12 = f(ynew)) into rc (8 n), in three parts: dop_dense_begin (from the stages 0..12), the
- * three extra stages k_13..k_15 (arguments dop_stage_arg), dop_dense_end */
-static void dop_dense_begin(long n, double h, const double *y, const double *ynew,
-                            const double *k, double *rc)
+ * three extra stages k_13..k_15 (arguments dop_stage_arg), dop_dense_end.  Row r of the
+ * coefficients d_r* is summed over the stages in order per component; the helpers take r
+ * constant, so that the stage loop unrolls with its coefficients folded in and the loop over
+ * the components vectorises. */
+DOP_INLINE void dop_dense_row_begin(long n, int r, const double *restrict k,
+                                    double *restrict out)
 {
-    const double *kn = k + 12 * n;
     long j;
-    int r, s;
+    int s;
+    for (j = 0; j < n; ++j) {
+        double acc = 0.0;
+        for (s = 0; s < 12; ++s) {
+            acc += DOP_D[r][s] * k[s * n + j];
+        }
+        out[j] = acc;
+    }
+}
+
+DOP_INLINE void dop_dense_row_end(long n, int r, double h, const double *restrict k,
+                                  double *restrict out)
+{
+    long j;
+    int s;
+    for (j = 0; j < n; ++j) {
+        double acc = out[j];
+        for (s = 12; s < 16; ++s) {
+            acc += DOP_D[r][s] * k[s * n + j];
+        }
+        out[j] = h * acc;
+    }
+}
+
+DOP_INLINE void dop_dense_begin_k(long n, double h, const double *restrict y,
+                                  const double *restrict ynew, const double *restrict k,
+                                  double *restrict rc)
+{
+    const double *restrict kn = k + 12 * n;
+    long j;
     for (j = 0; j < n; ++j) {
         const double ydiff = ynew[j] - y[j], bspl = h * k[j] - ydiff;
         rc[j] = y[j];
         rc[n + j] = ydiff;
         rc[2 * n + j] = bspl;
         rc[3 * n + j] = ydiff - h * kn[j] - bspl;
-        for (r = 0; r < 4; ++r) {
-            double acc = 0.0;
-            for (s = 0; s < 12; ++s) {
-                acc += DOP_D[r][s] * k[s * n + j];
-            }
-            rc[(4 + r) * n + j] = acc;
-        }
     }
+    dop_dense_row_begin(n, 0, k, rc + 4 * n);
+    dop_dense_row_begin(n, 1, k, rc + 5 * n);
+    dop_dense_row_begin(n, 2, k, rc + 6 * n);
+    dop_dense_row_begin(n, 3, k, rc + 7 * n);
+}
+
+DOP_INLINE void dop_dense_end_k(long n, double h, const double *restrict k,
+                                double *restrict rc)
+{
+    dop_dense_row_end(n, 0, h, k, rc + 4 * n);
+    dop_dense_row_end(n, 1, h, k, rc + 5 * n);
+    dop_dense_row_end(n, 2, h, k, rc + 6 * n);
+    dop_dense_row_end(n, 3, h, k, rc + 7 * n);
+}
+
+/* the 8th-order solution ynew (compensated: ynew + ynewlo) of the step of size h from y and the
+ * two error estimates per component, e3 (3rd order) and e5 (5th order), into e3[0..n-1],
+ * e5[0..n-1].  With comp constant the stage sums unroll and the loops over the components
+ * vectorise; e5 has a loop of its own (it shares no partial result with the rest), which keeps
+ * each loop body small enough to unroll. */
+DOP_INLINE void dop_solution_s(long n, int comp, double h, const double *restrict k,
+                               const double *restrict y, const double *restrict ylo,
+                               double *restrict ynew, double *restrict ynewlo,
+                               double *restrict e3, double *restrict e5)
+{
+    long j;
+    int s;
+    for (j = 0; j < n; ++j) {
+        double e = 0.0;
+        for (s = 0; s < 12; ++s) {
+            e += DOP_ER[s] * k[s * n + j];
+        }
+        e5[j] = e;
+    }
+    for (j = 0; j < n; ++j) {
+        double kb = 0.0;
+        if (comp) {
+            const double k0 = k[j];
+            double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
+            for (s = 5; s < 12; ++s) { /* b_1 .. b_4 = 0 */
+                const double d = k[s * n + j] - k0;
+                acc += DOP_B[s] * d;
+                lo += DOP_B_LO[s] * d;
+            }
+            acc += lo;
+            kb = k0 + acc;
+            /* y + ylo + h k0 + h acc */
+            pr = h * k0;
+            pe = fma(h, k0, -pr);
+            u = f2bp_two_sum(pr, h * acc, &ue);
+            v = f2bp_two_sum(y[j], u, &ve);
+            ynew[j] = f2bp_two_sum(v, ve + (ue + pe + ylo[j]), &ynewlo[j]);
+        } else {
+            for (s = 0; s < 12; ++s) {
+                kb += DOP_B[s] * k[s * n + j];
+            }
+            ynew[j] = y[j] + h * kb;
+        }
+        e3[j] = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
+    }
+}
+
+/* the kernels instantiated with the target attribute ATTR, names suffixed by SUF */
+#define DOP_KERNELS(SUF, ATTR)                                                                \
+    ATTR static void dop_stage_arg##SUF(long n, const double *y, double h, const double *k,  \
+                                        int s, double *y1)                                    \
+    {                                                                                         \
+        dop_stage_arg_k(n, y, h, k, s, y1);                                                   \
+    }                                                                                         \
+    ATTR static void dop_stage_arg_comp##SUF(long n, const double *y, const double *ylo,     \
+                                             double h, const double *k, int s, double *y1)    \
+    {                                                                                         \
+        dop_stage_arg_comp_k(n, y, ylo, h, k, s, y1);                                         \
+    }                                                                                         \
+    ATTR static void dop_solution_plain##SUF(long n, double h, const double *restrict k,     \
+                                             const double *restrict y, double *restrict ynew, \
+                                             double *restrict e3, double *restrict e5)        \
+    {                                                                                         \
+        dop_solution_s(n, 0, h, k, y, NULL, ynew, NULL, e3, e5);                              \
+    }                                                                                         \
+    ATTR static void dop_dense_begin##SUF(long n, double h, const double *y,                 \
+                                          const double *ynew, const double *k, double *rc)    \
+    {                                                                                         \
+        dop_dense_begin_k(n, h, y, ynew, k, rc);                                              \
+    }                                                                                         \
+    ATTR static void dop_dense_end##SUF(long n, double h, const double *k, double *rc)       \
+    {                                                                                         \
+        dop_dense_end_k(n, h, k, rc);                                                         \
+    }
+
+DOP_KERNELS(_base, )
+#ifdef DOP_X86
+DOP_KERNELS(_avx2, __attribute__((target("avx2"))))
+#define DOP_PICK(name, args)                                                                  \
+    do {                                                                                      \
+        if (__builtin_cpu_supports("avx2")) {                                                 \
+            name##_avx2 args;                                                                 \
+        } else {                                                                              \
+            name##_base args;                                                                 \
+        }                                                                                     \
+    } while (0)
+#else
+#define DOP_PICK(name, args) name##_base args
+#endif
+
+int f2bp_dop853_kernel_isa(void)
+{
+#ifdef DOP_X86
+    return __builtin_cpu_supports("avx2") ? 2 : 0;
+#else
+    return 0;
+#endif
+}
+
+static void dop_stage_arg(long n, const double *y, double h, const double *k, int s,
+                          double *y1)
+{
+    DOP_PICK(dop_stage_arg, (n, y, h, k, s, y1));
+}
+
+static void dop_stage_arg_comp(long n, const double *y, const double *ylo, double h,
+                               const double *k, int s, double *y1)
+{
+    DOP_PICK(dop_stage_arg_comp, (n, y, ylo, h, k, s, y1));
+}
+
+static void dop_dense_begin(long n, double h, const double *y, const double *ynew,
+                            const double *k, double *rc)
+{
+    DOP_PICK(dop_dense_begin, (n, h, y, ynew, k, rc));
 }
 
 static void dop_dense_end(long n, double h, const double *k, double *rc)
 {
-    long j;
-    int r, s;
-    for (j = 0; j < n; ++j) {
-        for (r = 0; r < 4; ++r) {
-            double acc = rc[(4 + r) * n + j];
-            for (s = 12; s < 16; ++s) {
-                acc += DOP_D[r][s] * k[s * n + j];
-            }
-            rc[(4 + r) * n + j] = h * acc;
+    DOP_PICK(dop_dense_end, (n, h, k, rc));
+}
+
+/* the compensated solution calls fma(): its AVX2 instance needs the FMA instructions too (fma()
+ * is exact whichever computes it; nothing else is contracted, see above) */
+static void dop_solution_comp_base(long n, double h, const double *restrict k,
+                                   const double *restrict y, const double *restrict ylo,
+                                   double *restrict ynew, double *restrict ynewlo,
+                                   double *restrict e3, double *restrict e5)
+{
+    dop_solution_s(n, 1, h, k, y, ylo, ynew, ynewlo, e3, e5);
+}
+#ifdef DOP_X86
+__attribute__((target("avx2,fma")))
+static void dop_solution_comp_avx2(long n, double h, const double *restrict k,
+                                   const double *restrict y, const double *restrict ylo,
+                                   double *restrict ynew, double *restrict ynewlo,
+                                   double *restrict e3, double *restrict e5)
+{
+    dop_solution_s(n, 1, h, k, y, ylo, ynew, ynewlo, e3, e5);
+}
+#endif
+
+/* ynew, e3, e5 of the lane's step (dop_solution_s) */
+static void dop_lane_solution(f2bp_dop_lane *L, double *e3, double *e5)
+{
+    if (L->comp) {
+#ifdef DOP_X86
+        if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+            dop_solution_comp_avx2(L->n, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
+            return;
         }
+#endif
+        dop_solution_comp_base(L->n, L->h, L->k, L->y, L->ylo, L->ynew, L->ynewlo, e3, e5);
+    } else {
+        DOP_PICK(dop_solution_plain, (L->n, L->h, L->k, L->y, L->ynew, e3, e5));
     }
 }
 
@@ -487,11 +726,19 @@ void f2bp_dop_lane_stage(const f2bp_dop_lane *L, int s, double *dst)
     }
 }
 
+/* fmax(fabs(a), fabs(b)), inline (C99 fmax: with one NaN argument, the other) */
+static inline double dop_absmax(double a, double b)
+{
+    const double x = fabs(a), y = fabs(b);
+    return (x < y || x != x) ? y : x;
+}
+
 int f2bp_dop_lane_estimate(f2bp_dop_lane *L)
 {
     const long n = L->n;
-    const double *k = L->k, *y = L->y, *ylo = L->ylo;
-    double *ynew = L->ynew, *ynewlo = L->ynewlo;
+    const double *y = L->y, *ynew = L->ynew;
+    /* scratch for the error estimates: y1 and k_13 (both rewritten before their next use) */
+    double *e3 = L->y1, *e5 = L->k + 13 * n;
     const double h = L->h, rtol = L->opt.rtol, atol = L->opt.atol;
     const double *atol_vec = L->opt.atol_vec;
     const unsigned char *mask = L->opt.error_mask;
@@ -500,44 +747,17 @@ int f2bp_dop_lane_estimate(f2bp_dop_lane *L)
     f2bp_stats *stats = L->stats;
     double err = 0.0, err2 = 0.0, deno, fac11, fac;
     long j;
-    int s;
     stats->nfev += 11; /* the stages 1..11 */
-    /* 8th-order solution and the two error estimates */
+    dop_lane_solution(L, e3, e5);
+    /* the error norms, summed over the components in order */
     for (j = 0; j < n; ++j) {
-        double kb = 0.0, e5 = 0.0, e3, sk;
-        if (comp) {
-            const double k0 = k[j];
-            double acc = 0.0, lo = 0.0, pr, pe, u, ue, v, ve;
-            for (s = 5; s < 12; ++s) { /* b_1 .. b_4 = 0 */
-                const double d = k[s * n + j] - k0;
-                acc += DOP_B[s] * d;
-                lo += DOP_B_LO[s] * d;
-            }
-            acc += lo;
-            for (s = 0; s < 12; ++s) {
-                e5 += DOP_ER[s] * k[s * n + j];
-            }
-            kb = k0 + acc;
-            /* y + ylo + h k0 + h acc */
-            pr = h * k0;
-            pe = fma(h, k0, -pr);
-            u = f2bp_two_sum(pr, h * acc, &ue);
-            v = f2bp_two_sum(y[j], u, &ve);
-            ynew[j] = f2bp_two_sum(v, ve + (ue + pe + ylo[j]), &ynewlo[j]);
-        } else {
-            for (s = 0; s < 12; ++s) {
-                kb += DOP_B[s] * k[s * n + j];
-                e5 += DOP_ER[s] * k[s * n + j];
-            }
-            ynew[j] = y[j] + h * kb;
-        }
-        sk = (atol_vec ? atol_vec[j] : atol) + rtol * fmax(fabs(y[j]), fabs(ynew[j]));
+        double sk;
         if (mask != NULL && !mask[j]) {
             continue; /* not in the error norm */
         }
-        e3 = kb - DOP_BHH1 * k[j] - DOP_BHH2 * k[8 * n + j] - DOP_BHH3 * k[11 * n + j];
-        err2 += (e3 / sk) * (e3 / sk);
-        err += (e5 / sk) * (e5 / sk);
+        sk = (atol_vec ? atol_vec[j] : atol) + rtol * dop_absmax(y[j], ynew[j]);
+        err2 += (e3[j] / sk) * (e3[j] / sk);
+        err += (e5[j] / sk) * (e5[j] / sk);
     }
     deno = err + 0.01 * err2;
     if (deno <= 0.0) {

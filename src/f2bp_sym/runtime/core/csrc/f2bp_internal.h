@@ -23,15 +23,16 @@
 /* number of doubles that hold an object of `bytes` bytes at the head of a work buffer */
 #define F2BP_DOUBLES(bytes) ((long)(((bytes) + sizeof(double) - 1) / sizeof(double)))
 
+/* 1 when every v[i] is finite (|v[i]| <= DBL_MAX, false for NaN and Inf); no early exit, so
+ * that the loop vectorises */
 static inline int f2bp_all_finite(const double *v, long n)
 {
     long i;
+    int bad = 0;
     for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
+        bad |= !(fabs(v[i]) <= DBL_MAX);
     }
-    return 1;
+    return !bad;
 }
 
 static inline double f2bp_norm3(const double *v)
@@ -251,6 +252,11 @@ typedef struct f2bp_dop_lane {
     int reject, dense, nonfin, comp, last, want_dense, status, open;
 } f2bp_dop_lane;
 
+/* which instance of dop853's kernels over the components runs (f2bp_dop853.c): 2 the AVX2
+ * one, 0 the compiler flags' baseline (no AVX2, not x86, or -DF2BP_DOP853_BASELINE); for tests
+ * and benchmarks */
+int f2bp_dop853_kernel_isa(void);
+
 int f2bp_dop_lane_open(f2bp_dop_lane *L, double *work, f2bp_rhs_fn f, const double *p, long n,
                        const double *t_eval, long nout, double *yout, const f2bp_options *opt,
                        f2bp_stats *stats);
@@ -263,8 +269,8 @@ int f2bp_dop_lane_finish(f2bp_dop_lane *L);
 
 /* f2bp_dop853_lockstep.c: the open lanes lanes[0..nl-1] (state dimension n, each with its
  * own parameter row L->p of p_len doubles, or p_len = 0: one row shared by all) advanced in
- * lockstep until every lane is closed, the stages evaluated by fv over all the lanes
- * concerned at once; scratch: f2bp_dop853_lockstep_scratch(nl, n, p_len) doubles */
+ * lockstep until every lane is closed (in groups of a few lanes, one group after the other),
+ * the stages evaluated by fv over all the lanes of the group concerned at once; scratch: f2bp_dop853_lockstep_scratch(nl, n, p_len) doubles */
 long f2bp_dop853_lockstep_scratch(long nl, long n, long p_len);
 void f2bp_dop853_lockstep(long nl, f2bp_dop_lane *lanes, long n, f2bp_rhs_vecp_fn fv,
                           long p_len, double *scratch);
