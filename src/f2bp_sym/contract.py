@@ -27,6 +27,10 @@ __all__ = [
     "DP",
     "EVENT_KINDS",
     "FUNCTIONS",
+    "TAYLOR_FUNCTIONS",
+    "TAYLOR_MAX_ORDER",
+    "TAYLOR_MODEL_ORDERS",
+    "TaylorFunction",
     "GAMMA",
     "GM_SUN",
     "IMPACT_BLOCKS",
@@ -435,6 +439,33 @@ FUNCTIONS: dict[str, Function] = {
         ),
     )
 }
+
+@dataclass(frozen=True)
+class TaylorFunction:
+    """A generated Taylor-coefficient function ``f(order, z, p, work, coef)``: the normalised
+    Taylor coefficients ``coef[k*NSTATE + i] = z_i^[k]`` (k = 0..order) of the solution of
+    ``zdot = rhs(z)`` through z, from the Taylor-mode program of the contract function
+    ``rhs`` (codegen/taylor.py)."""
+
+    name: str
+    rhs: str
+    description: str
+
+
+#: the generated Taylor-coefficient functions (a different signature from :data:`FUNCTIONS`)
+TAYLOR_FUNCTIONS: dict[str, TaylorFunction] = {
+    f.name: f
+    for f in (
+        TaylorFunction("taylor", "rhs", "Taylor coefficients of the solution of zdot = rhs(z)"),
+        TaylorFunction("taylor_sym", "rhs_sym",
+                       "Taylor coefficients of the solution of zdot = rhs_sym(z)"),
+    )
+}
+#: highest Taylor (coefficient) order the Taylor-coefficient functions accept
+TAYLOR_MAX_ORDER = 40
+#: orders of the mutual potential whose generated code has the Taylor-coefficient functions
+TAYLOR_MODEL_ORDERS: tuple[int, ...] = (2, 3, 4, 5, 6)
+
 
 #: blocks of the ``velocities`` output (body-1 spin in body-1 axes, body-2 spin in body-2 axes,
 #: the rate of Gamma seen in body-1 axes)

@@ -32,6 +32,7 @@ from .environment import render_template
 from .kernels import Kernel, build_kernel, c_function_context, numpy_function_context
 from .naming import code_names
 from .specialise import fix_parameters, zero_symbols
+from .taylor import taylor_c_context
 
 __all__ = [
     "CONTRACT_FUNCTIONS",
@@ -55,6 +56,7 @@ __all__ = [
     "render_order",
     "render_package_files",
     "tool_versions",
+    "taylor_contexts",
     "sensitivity_context",
     "variational_context",
     "SENSITIVITY",
@@ -601,6 +603,9 @@ def render_order(
     # contract order (rhs_variational before the functions listed after it), then the others
     c_functions = _contract_ordered(c_functions)
     np_functions = _contract_ordered(np_functions)
+    taylor = taylor_contexts(spec, kernels, prefix, param_index, names)
+    common["taylor_functions"] = taylor
+    common["taylor_max_order"] = contract.TAYLOR_MAX_ORDER
     written = []
     for template, context in (
         ("f2bp.c.jinja", {"functions": c_functions}),
@@ -610,6 +615,29 @@ def render_order(
         text = render_template(template, templates_dir, **common, **context)
         written.append(_write(out_dir / files[template], text))
     return written
+
+
+def taylor_contexts(spec: Spec, kernels: Sequence[Kernel], prefix: str,
+                    param_index: Mapping[sympy.Symbol, int],
+                    names: Mapping[sympy.Symbol, str]) -> list[dict[str, Any]]:
+    """Template contexts of the Taylor-coefficient functions
+    (:data:`f2bp_sym.contract.TAYLOR_FUNCTIONS`) of ``spec.order``, each from the CSE'd
+    kernel of its right-hand side; none when the order is not in
+    :data:`f2bp_sym.contract.TAYLOR_MODEL_ORDERS`."""
+    if spec.order not in contract.TAYLOR_MODEL_ORDERS:
+        return []
+    by_name = {k.name: k for k in kernels}
+    out = []
+    for f in contract.TAYLOR_FUNCTIONS.values():
+        if f.rhs not in by_name:
+            raise ValueError(f"order {spec.order}: {f.name} needs the kernel {f.rhs!r}")
+        ctx = taylor_c_context(by_name[f.rhs], f"{prefix}_{f.name}",
+                               list(spec.state[:contract.NSTATE]), param_index, names, prefix)
+        ctx["name"] = f.name
+        ctx["rhs"] = f"{prefix}_{f.rhs}"
+        ctx["description"] = f.description
+        out.append(ctx)
+    return out
 
 
 def jacobian_sparsity(jacobian: Kernel) -> list[list[int]]:
