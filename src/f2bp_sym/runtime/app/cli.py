@@ -174,9 +174,11 @@ def _scenario_options(parser: argparse.ArgumentParser) -> None:
                    help="integrator: dop853 (adaptive Dormand-Prince 8(5,3)), gbs (adaptive "
                         "Gragg-Bulirsch-Stoer extrapolation, for very tight tolerances), rk4 "
                         "(fixed step, needs --h), splitting (symplectic Lie-group splitting, "
-                        "fixed step, needs --h)")
+                        "fixed step, needs --h), taylor (adaptive Taylor series of order "
+                        "ceil(-ln(rtol)/2 + 1) from the generated recurrences; plain rhs, "
+                        "no events)")
     g.add_argument("--rtol", type=positive_float, metavar="X",
-                   help="relative tolerance of dop853 / gbs (dimensionless, > 0)")
+                   help="relative tolerance of dop853 / gbs / taylor (dimensionless, > 0)")
     g.add_argument("--atol", type=_atol, metavar="X",
                    help="absolute tolerance of dop853 (in the state's units, > 0), or 'scaled': "
                         "rtol times each state block's size at t0 (R, Pi1, Pi2, Gamma, P)")

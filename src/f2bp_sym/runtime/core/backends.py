@@ -344,6 +344,24 @@ class CBackend:
             name = self.select(name, p)
         return cabi.function_pointer(self.lib, f"f2bp_o{self.order}_{name}")
 
+    def taylor_ptr(self, name: str) -> int:
+        """Address of the generated Taylor-coefficient function ``f2bp_oN_<name>``
+        (:data:`f2bp_sym.contract.TAYLOR_FUNCTIONS`, an ``f2bp_taylor_fn``); raises
+        :class:`GeneratedCodeMissing` when the library has none (an order outside
+        :data:`f2bp_sym.contract.TAYLOR_MODEL_ORDERS`, or code generated before them)."""
+        try:
+            return cabi.function_pointer(self.lib, f"f2bp_o{self.order}_{name}")
+        except AttributeError:
+            raise GeneratedCodeMissing(f"f2bp_o{self.order}_{name} not in the generated C "
+                                       f"code: run `make derive`") from None
+
+    def taylor_nwork(self, name: str) -> int:
+        """Series per coefficient order of ``f2bp_oN_<name>`` (its ``_NWORK`` macro)."""
+        fn = getattr(self.lib, f"f2bp_o{self.order}_{name}_nwork")
+        fn.restype = ctypes.c_long
+        fn.argtypes = []
+        return int(fn())
+
     def vecp_ptr(self, p: Any) -> int | None:
         """Address of the vectorised rhs with one parameter row per state
         (``f2bp_oN_<kernel>_vecp``) of the kernel :meth:`select` picks for ``"rhs"`` at ``p``

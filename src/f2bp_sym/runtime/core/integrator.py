@@ -18,6 +18,15 @@ Methods (:data:`f2bp_sym.contract.METHODS`):
     Ostermann on every step, its error estimate in the step-size control, so outputs never
     change the steps and cost interpolation only; its round-off floor is higher than
     romberg's, see docs/performance.md).  C backend only.
+``"taylor"``
+    Taylor-series method (``csrc/f2bp_taylor.c``) over the generated Taylor-coefficient
+    functions ``f2bp_oN_taylor`` / ``_taylor_sym`` (Taylor-mode recurrences of the rhs
+    program, codegen/taylor.py): order ``ceil(-ln(rtol)/2 + 1)`` (Jorba & Zou 2005), step from
+    the last two coefficients with the componentwise scale ``atol + rtol |z_i|``, y and t
+    compensated, outputs from the step's polynomial (they never change the steps).  Plain
+    rhs only: no events, ``min_separation``, attitude, tides, Sun or variational equations;
+    the expansion-limit warning is checked at the output times only.  C backend only, orders
+    :data:`f2bp_sym.contract.TAYLOR_MODEL_ORDERS`.
 ``"rk4"``
     Classical fixed-step Runge-Kutta.  Output rule (also for ``"splitting"``): from the start of
     an output interval (the current time or the previous output time) to the next output the
@@ -110,7 +119,7 @@ __all__ = ["RTOL_MIN_COMPENSATED", "RTOL_MIN_PLAIN", "STATUSES", "VARIATIONAL_ME
 STATUSES = ("success", "collision", "event", "interrupted", "max_steps", "nonfinite",
             "step_too_small")
 _CODE = contract.STATUS_CODES
-_ADAPTIVE = ("dop853", "gbs")
+_ADAPTIVE = ("dop853", "gbs", "taylor")
 _FIXED = ("rk4", "splitting")
 _DOP853_PRECISIONS = ("auto", "plain", "compensated")
 _GBS_SEQUENCES = ("romberg", "bulirsch", "harmonic", "odex")
@@ -166,6 +175,22 @@ def _progress_printer(method: str) -> Callable[[float, float], None]:
             sys.stderr.flush()
 
     return show
+
+
+def _check_taylor(order: int, attitude: bool, tides: Any, sun: Any, events: Sequence[Any],
+                  min_separation: Any) -> None:
+    """Refuse with method ``"taylor"`` what its Taylor-coefficient functions do not cover."""
+    if order not in contract.TAYLOR_MODEL_ORDERS:
+        raise F2BPInputError(f"method 'taylor': the generated code of order {order} has no "
+                             f"Taylor-coefficient functions (orders "
+                             f"{contract.TAYLOR_MODEL_ORDERS}); use 'dop853' or 'gbs'")
+    refused = [what for what, on in (("attitude=True", attitude), ("tides=...", tides),
+                                     ("sun=...", sun), ("events", tuple(events)),
+                                     ("min_separation", min_separation)) if on]
+    if refused:
+        raise F2BPInputError(f"method 'taylor' integrates the plain rhs only (no events, "
+                             f"attitude, tides or Sun); got {', '.join(refused)}: use method "
+                             f"'dop853' or 'gbs' for these")
 
 
 def _check_tides(tides: Any, method: str, attitude: bool, variational: bool) -> None:
@@ -294,6 +319,8 @@ class Integrator:
                 raise F2BPInputError(
                     f"variational=True needs backend='c' (the C loop), got backend={backend!r}"
                 )
+        if method == "taylor":
+            _check_taylor(self._order, self._attitude, tides, sun, events, min_separation)
         self._tides = tides
         if tides is not None:
             _check_tides(tides, method, self._attitude, variational)
@@ -400,6 +427,8 @@ class Integrator:
         if self._contact is not None and not (self._min_sep >= self._contact):
             if sep0 < self._contact:
                 self._warn_expansion(self._contact, sep0, t0, "at the start")
+            elif method == "taylor":  # no events: checked at the output times
+                pass
             else:
                 self._expansion_index = len(evs)
                 evs.append(Event.separation(self._contact, direction=-1, terminal=False,
@@ -420,7 +449,7 @@ class Integrator:
             )
         if method in _ADAPTIVE:
             compensated = self._backend.name == "c" and (
-                method == "gbs" or precision == "compensated"
+                method in ("gbs", "taylor") or precision == "compensated"
                 or (precision == "auto" and rtol < AUTO_COMPENSATED_BELOW))
             floor = RTOL_MIN_COMPENSATED if compensated else RTOL_MIN_PLAIN
             if rtol < floor:
@@ -515,6 +544,10 @@ class Integrator:
         if method == "gbs":
             return steppers.Gbs(be.lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h or 0.0,
                                 sequence=sequence, events=evs, error_mask=mask)
+        if method == "taylor":
+            tf = next(f for f in contract.TAYLOR_FUNCTIONS.values() if f.rhs == system)
+            return steppers.Taylor(be.lib, be.taylor_ptr(tf.name), p, y0, t0, rtol=rtol,
+                                   atol=atol, nwork=be.taylor_nwork(tf.name), h0=h or 0.0)
         if method == "rk4":
             return steppers.Rk4(be.lib, fn, p, y0, t0, h=h, events=evs)
         return steppers.Splitting(be.lib, be.potential_ptr, p, y0, t0, h=h,
@@ -779,6 +812,13 @@ class Integrator:
                 sys.stderr.write("\n")
                 sys.stderr.flush()
         done = min(int(st.stats.nout) - out0, n_out)
+        if self._method == "taylor" and self._contact is not None and done:
+            sep = np.linalg.norm(yout[:done, _ZGAMMA], axis=1)
+            below = np.flatnonzero(sep < self._contact)
+            if below.size:
+                k = int(below[0])
+                self._warn_expansion(self._contact, float(sep[k]), float(t_eval[k]),
+                                     "at the output time")
         status, message = self._describe(code, interrupted, done, n_out, limit_steps)
         self.status, self.message = status, message
         return yout, done, status, message

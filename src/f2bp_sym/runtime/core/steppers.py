@@ -1,5 +1,5 @@
 """Python wrappers of the C steppers (``csrc/``): :class:`Dop853`, :class:`Gbs`, :class:`Rk4`,
-:class:`Splitting`.
+:class:`Splitting`, :class:`Taylor`.
 
 Every stepper owns its C work buffer (the whole integrator state), so it is resumable after any
 return: ``advance(t_eval, yout, step_limit)`` writes the rows for the sorted times ``t_eval``
@@ -43,6 +43,8 @@ __all__ = [
     "Rk4",
     "Splitting",
     "StepStats",
+    "Taylor",
+    "taylor_order",
     "array_address",
     "build_integrator_library",
     "contract_header",
@@ -450,6 +452,49 @@ def gbs_dense_step(lib: ctypes.CDLL, fn: int, p: Any, y: Any, H: float, k: int,
         raise ValueError(f"f2bp_gbs_dense_step: status {cabi.STATUS_NAMES.get(status, status)} "
                          f"(k = {k}, H = {H!r}, theta = {theta!r})")
     return out, int(nfev.value)
+
+
+def taylor_order(tol: float) -> int:
+    """Taylor order for the tolerance ``tol``: ``ceil(-ln(tol)/2 + 1)`` (A. Jorba & M. Zou,
+    Experimental Mathematics 14 (2005) 99-117, sec. 3.2.1: the order that minimises the work
+    per unit time for coefficients of geometric growth), clipped to
+    ``2 .. contract.TAYLOR_MAX_ORDER``; 19 for 1e-15, 15 for 1e-12."""
+    if not (tol > 0.0) or not math.isfinite(tol):
+        raise ValueError(f"tol must be positive and finite, got {tol!r}")
+    p = math.ceil(-math.log(tol) / 2.0 + 1.0)
+    return max(2, min(contract.TAYLOR_MAX_ORDER, p))
+
+
+class Taylor(_Adaptive):
+    """Taylor-series method in C (``csrc/f2bp_taylor.c``) over a generated Taylor-coefficient
+    function (``fn``: the address of ``f2bp_oN_taylor`` or ``f2bp_oN_taylor_sym``, ``nwork``
+    its ``F2BP_ON_TAYLOR*_NWORK``).  ``order``: the Taylor order (default
+    :func:`taylor_order` of ``rtol``); other options as :class:`Dop853` (``h0`` caps the
+    first step); no events."""
+
+    def __init__(self, lib: ctypes.CDLL, fn: int, p: Any, y0: Any, t0: float, *, rtol: float,
+                 atol: float | np.ndarray, nwork: int, order: int | None = None,
+                 h0: float = 0.0, hmax: float = 0.0, t_end: float = math.inf,
+                 events: Sequence[Any] = (), error_mask: np.ndarray | None = None) -> None:
+        if tuple(events):
+            raise F2BPInputError("method 'taylor' has no events; use method 'dop853' or "
+                                 "'gbs' for events")
+        order = taylor_order(rtol) if order is None else order
+        if isinstance(order, bool) or not isinstance(order, int) or \
+                not 2 <= order <= contract.TAYLOR_MAX_ORDER:
+            raise F2BPInputError(f"taylor: order must be an integer in 2..."
+                                 f"{contract.TAYLOR_MAX_ORDER}, got {order!r}")
+        self.order = order
+        self.nwork = int(nwork)
+        super().__init__(lib, fn, p, y0, t0, rtol=rtol, atol=atol, h0=h0, hmax=hmax,
+                         t_end=t_end, events=(), error_mask=error_mask)
+
+    def _bind(self) -> None:
+        lib, order, nwork = self._lib, self.order, self.nwork
+        self._work_size_fn = lambda n: lib.f2bp_taylor_work_size(n, order, nwork)
+        self._init_fn = lambda w, n, t, y: lib.f2bp_taylor_init(w, n, order, nwork, t, y)
+        self._run_fn = lib.f2bp_taylor_run
+        self._current_fn = lib.f2bp_taylor_current
 
 
 class Rk4(_Stepper):

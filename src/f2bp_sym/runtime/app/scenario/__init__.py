@@ -112,9 +112,9 @@ File format (every table and key; ``?`` = optional, with its default)
                                 #   default n_outputs = 1001 (t0 and the end included)
 
     [integrator]                # ?
-    method = "dop853"           # ? "dop853" | "gbs" | "rk4" | "splitting"
-    rtol = 1e-12                # ? > 0 (dop853, gbs)
-    atol = 1e-12                # ? > 0 (dop853, gbs), absolute, in the state's units; or a list of
+    method = "dop853"           # ? "dop853" | "gbs" | "rk4" | "splitting" | "taylor"
+    rtol = 1e-12                # ? > 0 (dop853, gbs, taylor)
+    atol = 1e-12                # ? > 0 (adaptive), absolute, in the state's units; or a list of
                                 #   21 values (one per component of z); or "scaled": rtol times
                                 #   each block's size at t0 (R: 1, |Pi1|, |Pi2| (at least
                                 #   tr(I2)/3 times the orbital rate), |Gamma|, |P|), i.e. a

@@ -8,7 +8,8 @@
  * and a state dimension n, so the 21-dimensional reduced F2BP state and augmented systems
  * (z plus the 9 entries of R1, n = 30) are integrated by the same code.  The stepping loop
  * runs in C: the caller (Python via ctypes) asks for a chunk of output times per call.
- * One method per source file (f2bp_dop853.c, f2bp_gbs.c, f2bp_rk4.c, f2bp_splitting.c; the
+ * One method per source file (f2bp_dop853.c, f2bp_gbs.c, f2bp_rk4.c, f2bp_splitting.c,
+ * f2bp_taylor.c; the
  * batched driver over many states in f2bp_batch.c; shared
  * helpers in f2bp_common.c / f2bp_internal.h, f2bp_sym3_eigen in f2bp_linalg.c).  Each stepper
  * keeps its whole state in a caller-owned work buffer of *_work_size doubles (a typed state
@@ -219,6 +220,26 @@ int f2bp_splitting_run(double *work, f2bp_rhs_fn potential, const double *p,
                        const f2bp_options *opt, f2bp_stats *stats);
 /* current time and state: z (21) followed by R1 (9) */
 void f2bp_splitting_current(const double *work, double *t, double *y30);
+
+/* ---- Taylor series (f2bp_taylor.c): Taylor method of order p (>= 2) over a generated
+ * Taylor-coefficient function f(order, y, p, work, coef) (f2bp_oN_taylor: coef[k*n + i] =
+ * y_i^[k], k = 0..order, with nwork * (order + 1) doubles of its own work, nwork =
+ * F2BP_ON_TAYLOR_NWORK).  Step size from the last two coefficient orders with the
+ * componentwise scale atol_i + rtol |y_i| over the error mask and Jorba & Zou's safety factor
+ * (no rejected steps); y and t carried with their rounding errors (TwoSum); outputs from the
+ * step's polynomial (Horner), so outputs never change the steps; steps never go beyond
+ * t_end; h (> 0) caps the first step, hmax every step.  No events (BAD_INPUT when
+ * opt->nevents != 0).  nfev counts coefficient evaluations (one per step).  Work:
+ * f2bp_taylor_work_size(n, order, nwork) doubles (-1 for bad arguments) holding the whole
+ * state between calls (results do not depend on where calls end). */
+typedef void (*f2bp_taylor_fn)(int order, const double *y, const double *p, double *work,
+                               double *coef);
+long f2bp_taylor_work_size(long n, int order, long nwork);
+int f2bp_taylor_init(double *work, long n, int order, long nwork, double t0, const double *y0);
+int f2bp_taylor_run(double *work, f2bp_taylor_fn f, const double *p, long n,
+                    const double *t_eval, long nout, double *yout,
+                    const f2bp_options *opt, f2bp_stats *stats);
+void f2bp_taylor_current(const double *work, long n, double *t, double *y);
 
 /* ---- Batched stepping (f2bp_batch.c): many independent states, one call.
  * The states i = idx[0..nidx-1] of a batch each own a work buffer works[i * wsize ..] of
