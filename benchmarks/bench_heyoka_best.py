@@ -305,9 +305,10 @@ def integrate(hy, setups: list[dict[str, Any]], quick: bool,
     out["waited_s"] = wait_for(wait, "rc=")
     sweeps = {"dop853": [1e-14, 1e-15, 1e-16, 3e-17],
               "gbs": [1e-11, 1e-12, 1e-13, 1e-14],
-              "gbs-odex": [1e-13, 1e-14, 1e-15]}
+              "gbs-odex": [1e-13, 1e-14, 1e-15],
+              "taylor": [1e-13, 1e-14, 1e-15, 1e-16]}
     if quick:
-        sweeps = {"dop853": [1e-15], "gbs": [1e-13], "gbs-odex": [1e-14]}
+        sweeps = {"dop853": [1e-15], "gbs": [1e-13], "gbs-odex": [1e-14], "taylor": [1e-14]}
     for S in setups:
         for method, tols in sweeps.items():
             runs[S["label"]] += [F2bpRun(S, method, tol) for tol in tols]

@@ -464,7 +464,9 @@ TAYLOR_FUNCTIONS: dict[str, TaylorFunction] = {
 #: highest Taylor (coefficient) order the Taylor-coefficient functions accept
 TAYLOR_MAX_ORDER = 40
 #: orders of the mutual potential whose generated code has the Taylor-coefficient functions
-TAYLOR_MODEL_ORDERS: tuple[int, ...] = (2, 3, 4, 5, 6)
+#: (at order 6 they alone take ~300 s to compile with -O3, +48% on the order-6 library's 627 s;
+#: method "taylor" is refused at the other orders)
+TAYLOR_MODEL_ORDERS: tuple[int, ...] = (2, 3, 4)
 
 
 #: blocks of the ``velocities`` output (body-1 spin in body-1 axes, body-2 spin in body-2 axes,
@@ -502,7 +504,7 @@ def output_block(function: str, name: str) -> Block:
 
 
 #: integration methods of the runtime
-METHODS: tuple[str, ...] = ("dop853", "gbs", "rk4", "splitting")
+METHODS: tuple[str, ...] = ("dop853", "gbs", "rk4", "splitting", "taylor")
 #: right-hand side backends of the runtime
 BACKENDS: tuple[str, ...] = ("c", "numpy")
 
