@@ -56,6 +56,11 @@
 #define F2BP_O4_RHS_SENSITIVITY_NOUT 991
 #define F2BP_O4_RHS_SYM_NIN 21
 #define F2BP_O4_RHS_SYM_NOUT 21
+/* Taylor-coefficient functions: highest coefficient order, and series per coefficient order in
+ * their work array (work holds NWORK * (order + 1) doubles) */
+#define F2BP_O4_TAYLOR_MAX_ORDER 40
+#define F2BP_O4_TAYLOR_NWORK 1796
+#define F2BP_O4_TAYLOR_SYM_NWORK 1231
 
 #ifdef __cplusplus
 extern "C" {
@@ -164,6 +169,16 @@ void f2bp_o4_rhs_sym_vecp_baseline(long n, const double *z, const double *P, lon
     double *out);
 /* f2bp_o4_rhs_sym when p has exact zeros at every entry it takes as 0, else f2bp_o4_rhs */
 void f2bp_o4_rhs_auto(const double *z, const double *p, double *out);
+
+/* normalised Taylor coefficients of the solution of zdot = f2bp_o4_rhs(z) through z, orders 0..order:
+ * coef[k*21 + i] = z_i^[k]; work: F2BP_O4_TAYLOR_NWORK * (order + 1) doubles */
+void f2bp_o4_taylor(int order, const double *z, const double *p, double *work, double *coef);
+long f2bp_o4_taylor_nwork(void);
+
+/* normalised Taylor coefficients of the solution of zdot = f2bp_o4_rhs_sym(z) through z, orders 0..order:
+ * coef[k*21 + i] = z_i^[k]; work: F2BP_O4_TAYLOR_SYM_NWORK * (order + 1) doubles */
+void f2bp_o4_taylor_sym(int order, const double *z, const double *p, double *work, double *coef);
+long f2bp_o4_taylor_sym_nwork(void);
 
 #ifdef __cplusplus
 }

@@ -141,7 +141,7 @@ def test_public_api():
     for name in ("Params", "rhs", "energy", "casimir", "potential", "velocities", "simulate",
                  "METHODS", "Solution", "F2BPInputError"):
         assert hasattr(f2bp_sym, name), name
-    assert METHODS == ("dop853", "gbs", "rk4", "splitting")
+    assert METHODS == ("dop853", "gbs", "rk4", "splitting", "taylor")
     assert issubclass(F2BPInputError, ValueError)
 
 
@@ -830,7 +830,7 @@ def test_import_is_lazy():
         "assert not heavy, heavy; "
         "from f2bp_sym import (Params, rhs, jacobian, energy, casimir, potential, velocities, "
         "simulate, METHODS, Solution, F2BPInputError, InertiaIntegrals, inertia_integrals); "
-        "assert METHODS == ('dop853', 'gbs', 'rk4', 'splitting'); "
+        "assert METHODS == ('dop853', 'gbs', 'rk4', 'splitting', 'taylor'); "
         "assert set(f2bp_sym.__all__) <= set(dir(f2bp_sym)); "
         "from f2bp_sym.runtime.core import backends as B; "
         "assert 'f2bp_sym.runtime.core.fallback' not in sys.modules; "

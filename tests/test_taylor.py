@@ -154,7 +154,7 @@ def test_kepler_orbit_error_falls_with_the_tolerance():
         assert sol.status == "success", sol.message
         errs.append(np.max(np.abs(sol.z[:, contract.GAMMA] - pos)) / np.max(np.abs(pos)))
         steps.append(sol.naccept)
-    assert errs[0] > 10 * errs[1] > 10 * errs[2], errs
+    assert errs[0] > 10 * errs[1] and errs[1] > 10 * errs[2], errs
     assert errs[2] < 1e-12, errs
     assert sol.nreject == 0 and sol.nfev == sol.nsteps
 
