@@ -7,6 +7,7 @@ import ctypes
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -375,7 +376,8 @@ def test_c_functions_state_operation_counts(rendered):
     for name in FUNCTIONS:
         head = text.split(f"void f2bp_o2_{name}(")[0].rsplit("/*", 1)[1]
         assert "operations: " in head, name
-    assert "pow(" not in text and "M_PI" not in text
+    # no libm pow() call (the Taylor helper f2bp_o2_tm_pow is not one)
+    assert re.search(r"(?<!\w)pow\(", text) is None and "M_PI" not in text
 
 
 def test_environment_is_strict_and_cached(tmp_path):

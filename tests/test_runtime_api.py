@@ -321,7 +321,8 @@ def problem():
     [
         (dict(z0=np.zeros(20)), r"z0 must have shape \(21,\)"),
         (dict(z0="nan"), "z0"),
-        (dict(method="euler"), r"method must be one of \('dop853', 'gbs', 'rk4', 'splitting'\)"),
+        (dict(method="euler"),
+         r"method must be one of \('dop853', 'gbs', 'rk4', 'splitting', 'taylor'\)"),
         (dict(method="rk4"), "needs a step size h"),
         (dict(method="splitting", h=-0.1), "h must be a positive"),
         (dict(rtol=0.0), "rtol"),
