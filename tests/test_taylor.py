@@ -266,3 +266,33 @@ def test_sym_kernel_is_chosen_for_symmetric_bodies():
     it.propagate_until(10.0)
     ref.propagate_until(10.0)
     assert np.max(np.abs(it.z - ref.z)) < 1e-9
+
+
+def test_orders_without_taylor_functions_are_refused():
+    order = max(o for o in (5, 6) if o not in contract.TAYLOR_MODEL_ORDERS)
+    with pytest.raises(F2BPInputError, match=f"order {order} has no Taylor-coefficient"):
+        fb.Integrator(_state(), _params(order), method="taylor")
+
+
+def test_jet_oracle_against_known_series():
+    """sqrt(1 + h), 1/(1 - h), (1 + h)^(-3/2) and exp-free products: binomial coefficients."""
+    from math import comb
+
+    from tests.oracles.jets import Jet
+
+    n = 12
+    one_plus_h = Jet([1.0, 1.0] + [0.0] * (n - 2))
+    s = one_plus_h.sqrt().c
+    binom = [1.0]
+    for k in range(1, n):  # binomial(1/2, k)
+        binom.append(binom[-1] * (0.5 - (k - 1)) / k)
+    np.testing.assert_allclose(s, binom, rtol=1e-14)
+    g = (1 / Jet([1.0, -1.0] + [0.0] * (n - 2))).c
+    np.testing.assert_allclose(g, np.ones(n), rtol=1e-15)
+    q = (one_plus_h ** -1.5).c
+    ref = [1.0]
+    for k in range(1, n):
+        ref.append(ref[-1] * (-1.5 - (k - 1)) / k)
+    np.testing.assert_allclose(q, ref, rtol=1e-13)
+    c = (one_plus_h * one_plus_h * one_plus_h).c
+    np.testing.assert_allclose(c, [comb(3, k) for k in range(n)], rtol=0)
