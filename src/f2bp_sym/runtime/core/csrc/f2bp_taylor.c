@@ -145,6 +145,12 @@ int f2bp_taylor_run(double *work, f2bp_taylor_fn f, const double *p, long n,
         if (i >= nout || !(s->t + s->tlo < t_end)) {
             break;
         }
+        if ((t_end - s->t) - s->tlo <= 4.0 * DBL_EPSILON * fabs(t_end)) {
+            /* within rounding of t_end (the last step's hi + lo sum): that is t_end */
+            s->t = t_end;
+            s->tlo = 0.0;
+            continue;
+        }
         if (opt->max_steps > 0 && stats->nsteps >= opt->max_steps) {
             status = F2BP_STATUS_MAX_STEPS;
             break;
