@@ -35,18 +35,26 @@ def equal_accuracy_rows(hb: dict[str, Any]) -> list[list[str]]:
         if h is None:
             hrows = [r for r in res["rows"] if r["method"].startswith("heyoka")]
             best = min((r["err"] for r in hrows), default=None)
+            why = ("heyoka's infinity-norm error control over blocks of very different size "
+                   "(SI: |Pi1| ~ 3e13 next to R ~ 1) stops its error short of 1e-11 at the "
+                   "tolerances it accepts" if "SI" in res["label"] else
+                   f"heyoka's error does not fall below {_g(best)} at any tolerance of its "
+                   "sweep (down to 1e-16)")
             rows.append([target, f"{fs}; heyoka reached no setting <= 1e-11 (its smallest "
-                         f"error {_g(best)})", "n/a (heyoka does not reach the accuracy)",
-                         "heyoka's infinity-norm error control over blocks of very different "
-                         "size (SI: |Pi1| ~ 3e13 next to R ~ 1) stops its error short of 1e-11 "
-                         "at the tolerances it accepts"])
+                         f"error {_g(best)})", "n/a (heyoka does not reach the accuracy)", why])
             continue
         met = ratio is not None and ratio <= TARGET_EQUAL
+        # per-step costs from the walls timed in turns when there are any (the sweep's walls
+        # were taken one method after the other)
+        turns = res.get("turns") or {}
+        fw, hw = turns.get("f2bp", f["wall"]), turns.get("heyoka", h["wall"])
         lim = "" if met else (
             f"f2bp takes {f['nsteps']} steps against heyoka's {h['nsteps']} Taylor steps "
             f"(order {h.get('order', '?')}): per step f2bp costs "
-            f"{f['wall'] / max(f['nsteps'], 1) * 1e6:.1f} us, heyoka "
-            f"{h['wall'] / max(h['nsteps'], 1) * 1e6:.1f} us" + _step_limits(res))
+            f"{fw / max(f['nsteps'], 1) * 1e6:.1f} us, heyoka "
+            f"{hw / max(h['nsteps'], 1) * 1e6:.1f} us"
+            + (f" (walls in turns: f2bp {_g(fw)} s, heyoka {_g(hw)} s)" if turns else "")
+            + _step_limits(res))
         rows.append([target, f"{fs}; {h['label']}: {_g(h['wall'])} s, {h['nsteps']} "
                      f"steps (err {_g(h['err'])}); f2bp/heyoka = {_g(ratio)} (in turns)",
                      _yes(met), lim])
@@ -55,7 +63,8 @@ def equal_accuracy_rows(hb: dict[str, Any]) -> list[list[str]]:
 
 def _step_limits(res: dict[str, Any]) -> str:
     """Why f2bp's methods need their step counts in this set-up, from the sweep's rows: gbs
-    (Romberg) landing on the outputs, the odex sequence's accuracy floor, dop853's steps."""
+    (Romberg) landing on the outputs, the odex sequence's accuracy floor, dop853's steps, the
+    Taylor method's cost per step."""
     rows, nout = res["rows"], res.get("nout")
     out = []
     gbs = [r for r in rows if r["method"] == "f2bp gbs" and r["err"] <= TARGET_ERR]
@@ -74,6 +83,13 @@ def _step_limits(res: dict[str, Any]) -> str:
     if dop:
         d = min(dop, key=lambda r: r["wall"])
         out.append(f"dop853 (order 8) needs {d['nsteps']} steps ({d['wall']:.3g} s)")
+    tay = [r for r in rows if r["method"] == "f2bp taylor" and r["err"] <= TARGET_ERR]
+    if tay:
+        t = min(tay, key=lambda r: r["wall"])
+        out.append(f"taylor takes {t['nsteps']} steps ({t['label']}, "
+                   f"{1e6 * t['wall'] / max(t['nsteps'], 1):.3g} us per step in the sweep; "
+                   "its generated recurrences are scalar reductions, one helper call per "
+                   "operation and coefficient order)")
     return "; " + "; ".join(out) if out else ""
 
 
