@@ -4,6 +4,7 @@ under CI (``CI=true``), where a missing input would otherwise hide the tests tha
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import textwrap
@@ -95,3 +96,13 @@ def small(tmp_path: Path) -> Path:
     p = tmp_path / "small.toml"
     p.write_text(textwrap.dedent(SMALL))
     return p
+
+
+def generated_numpy_module(order: int):
+    """The generated NumPy module of ``order`` (``generated/f2bp_oN_numpy.py``), loaded by path
+    (the files under test, not the installed package's copy)."""
+    spec = importlib.util.spec_from_file_location(f"generated_numpy_o{order}",
+                                                  ROOT / "generated" / f"f2bp_o{order}_numpy.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

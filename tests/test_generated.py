@@ -5,7 +5,6 @@ contract's numbers in ``f2bp_contract.h``, the per-order headers and the NumPy m
 from __future__ import annotations
 
 import ctypes
-import importlib.util
 import os
 import re
 import shutil
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import generated_numpy_module
 
 import f2bp_sym as fb
 from f2bp_sym import contract
@@ -155,7 +155,7 @@ def test_order_header_and_module_take_their_numbers_from_the_contract(order):
     for name, f in contract.FUNCTIONS.items():
         assert got[f"{macro}_{name.upper()}_NOUT"] == f.nout, name
         assert got[f"{macro}_{name.upper()}_NIN"] == f.nin, name
-    mod = _numpy_module(order)
+    mod = generated_numpy_module(order)
     assert (mod.NSTATE, mod.NPARAMS, mod.ORDER) == (contract.NSTATE, contract.nparams(order),
                                                     order)
     assert mod.FUNCTIONS == tuple(contract.FUNCTIONS)
@@ -179,13 +179,6 @@ def test_contract_header_compiles_strictly(tmp_path):
 # -- rhs_attitude: the attitude-augmented right-hand side ---------------------------------------
 
 
-def _numpy_module(order: int):
-    """The generated NumPy module of ``order``, loaded from generated/ by path."""
-    spec = importlib.util.spec_from_file_location(f"numpy_o{order}",
-                                                  GENERATED / f"f2bp_o{order}_numpy.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _attitude_states(n: int, seed: int) -> np.ndarray:
@@ -227,7 +220,7 @@ def _c_rhs_attitude(y: np.ndarray, vec: np.ndarray, order: int = 2) -> np.ndarra
 def test_rhs_attitude_matches_an_independent_computation(n):
     p = _params()
     vec = p.vector
-    mod = _numpy_module(2)
+    mod = generated_numpy_module(2)
     y = _attitude_states(n, seed=300 + n)
     z, R1 = y[:, : contract.NSTATE], y[:, contract.R1].reshape(n, 3, 3)
     got = mod.rhs_attitude(y, vec)
@@ -252,7 +245,7 @@ def test_rhs_attitude_matches_an_independent_computation(n):
 def test_rhs_attitude_keeps_R1_orthogonal_to_first_order():
     """d/dt (R1^T R1) = 0 at R1 in SO(3): finite-difference check of the generated flow."""
     p = _params()
-    mod = _numpy_module(2)
+    mod = generated_numpy_module(2)
     y = _attitude_states(3, seed=5)
     ydot = mod.rhs_attitude(y, p.vector)
     R1 = y[:, contract.R1].reshape(3, 3, 3)

@@ -9,11 +9,10 @@ and Casimir, and DOP853 at a tight tolerance."""
 from __future__ import annotations
 
 import ctypes
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import generated_numpy_module
 
 import f2bp_sym as fb
 from f2bp_sym import contract
@@ -22,17 +21,10 @@ from f2bp_sym.runtime.core.errors import F2BPInputError
 from tests.oracles import analytic
 from tests.oracles.jets import taylor_coefficients
 
-GENERATED = Path(__file__).resolve().parents[1] / "generated"
 K = 20  # coefficient orders checked against the oracle
 NZ = contract.NSTATE
 
 
-def _numpy_module(order: int):
-    spec = importlib.util.spec_from_file_location(f"taylor_numpy_o{order}",
-                                                  GENERATED / f"f2bp_o{order}_numpy.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _rotation(w: np.ndarray) -> np.ndarray:
@@ -85,7 +77,7 @@ def test_coefficients_match_the_jet_oracle(order, name, rhs):
     p = _params(order).vector
     z = _state()
     c = _coefficients(be, name, K, z, p)
-    ref = taylor_coefficients(getattr(_numpy_module(order), rhs), list(z),
+    ref = taylor_coefficients(getattr(generated_numpy_module(order), rhs), list(z),
                               [float(x) for x in p], K).astype(float)
     scale = np.abs(ref).max(axis=1)
     err = np.abs(c - ref).max(axis=1) / scale
