@@ -79,8 +79,12 @@ def test_avx2_kernels_give_the_bytes_of_the_baseline_kernels(libs, case):
     a = run(default, y0, t, **CASES[case])
     b = run(baseline, y0, t, **CASES[case])
     assert a[0] == b[0] == cabi.SUCCESS
-    assert a[1].tobytes() == b[1].tobytes()
-    assert a[2].tobytes() == b[2].tobytes()
+    # compared as booleans: on a mismatch pytest's diff of two 48 kB byte strings would run
+    # for tens of minutes (it did under the FMA mutation of tools/mutations.toml)
+    same_outputs = a[1].tobytes() == b[1].tobytes()
+    same_hits = a[2].tobytes() == b[2].tobytes()
+    assert same_outputs, f"outputs differ: max |a - b| = {np.max(np.abs(a[1] - b[1])):.3g}"
+    assert same_hits, "event hits differ"
     assert a[3] == b[3]
     # and the run is a real one: the orbit closes after 6 periods to the tolerance's order
     if "events" in case:
