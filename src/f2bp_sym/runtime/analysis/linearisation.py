@@ -61,8 +61,15 @@ __all__ = [
     "linearise",
 ]
 
-#: eigenvalues below this fraction of n count as zero / their real (imaginary) parts vanish
+#: real (imaginary) parts of eigenvalues below this fraction of n vanish
 ZERO_TOL = 1e-7
+#: eigenvalues below this fraction of n count as zero.  Larger than ZERO_TOL: the zero pair of
+#: a continuous symmetry is defective (a 2 x 2 Jordan block: the symmetry's momentum and its
+#: drifting angle), and a perturbation delta of the matrix splits it by ~sqrt(delta), not
+#: ~delta (Wilkinson, The Algebraic Eigenvalue Problem, 1965, ch. 2); with an axisymmetric
+#: primary the computed pair lands at 1.4e-7 n on one machine's LAPACK and below 1e-7 n on
+#: another's (1.29e-5 rad/s), while that case's smallest true frequency is 0.24 n
+ZERO_MODE_TOL = 1e-6
 #: relative rounding level assumed for the generated Hessian restricted to the leaf
 HESSIAN_ROUNDING = 1e-13
 #: finite-difference step (scaled chart units) of the Casimir gradient of the leaf basis
@@ -178,11 +185,12 @@ def leaf_basis(eq: RelativeEquilibrium) -> np.ndarray:
 
 def classify(values: np.ndarray, scale: float) -> list[tuple[complex, str]]:
     """Group the eigenvalues of a Hamiltonian map into +- pairs and name each group (module
-    docstring); ``scale`` (the mean motion) sets the zero tolerance :data:`ZERO_TOL`."""
+    docstring); ``scale`` (the mean motion) sets the zero tolerances :data:`ZERO_MODE_TOL`
+    (zero eigenvalues) and :data:`ZERO_TOL` (vanishing real or imaginary parts)."""
     tol = ZERO_TOL * scale
     out = []
     for lam in values:
-        if abs(lam) < tol:
+        if abs(lam) < ZERO_MODE_TOL * scale:
             if lam.imag >= 0 and lam.real >= 0:
                 out.append((lam, "zero"))
             continue
